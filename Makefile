@@ -1,0 +1,27 @@
+# Quick start: `make demo` runs the main scenario, `make test` runs the test suite.
+# Each creates .venv (and installs the package into it) when it is missing.
+PY ?= python3
+VENV := .venv
+BIN := $(VENV)/bin
+DEMO ?= crawl_rest
+
+.PHONY: demo test lint bench clean
+
+$(BIN)/wheelleg: pyproject.toml
+	test -x $(BIN)/python || $(PY) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --upgrade pip
+	$(BIN)/python -m pip install --quiet -e ".[dev]"
+	touch $@
+
+demo: $(BIN)/wheelleg
+	MUJOCO_GL=egl $(BIN)/wheelleg run $(DEMO) --out runs/$(DEMO)
+
+test: $(BIN)/wheelleg
+	$(BIN)/ruff check src tests benchmarks
+	$(BIN)/python -m pytest
+
+bench: $(BIN)/wheelleg
+	for b in benchmarks/bench_*.py; do $(BIN)/python $$b || exit 1; done
+
+clean:
+	rm -rf runs .pytest_cache

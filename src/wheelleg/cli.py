@@ -1,0 +1,163 @@
+"""The `wheelleg` command line: run, list, plot, model export, view."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+from datetime import datetime
+from pathlib import Path
+
+# One BLAS thread: the 1 kHz loop's small matrices only lose to threading overhead.
+for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
+
+
+class BadInput(Exception):
+    """A user error: reported as one line, exit status 2."""
+
+
+def _load(name: str):
+    from wheelleg.scenarios import ScenarioError, load_scenario
+
+    try:
+        return load_scenario(name)
+    except ScenarioError as e:
+        raise BadInput(str(e)) from None
+
+
+def preflight(scenario) -> None:
+    """Refuse, before any run folder exists, a scenario whose start cannot be set up."""
+    from wheelleg.control.posture import initial_posture
+    from wheelleg.models.reachability import Unreachable
+    from wheelleg.robot.dynamics import Dynamics
+
+    init = scenario.robot.initial
+    try:
+        initial_posture(init.pose, Dynamics(), init.com_height_m, init.torso_height_m)
+    except Unreachable as e:
+        key = "torso_height_m" if init.pose == "crawl" else "com_height_m"
+        raise BadInput(f"{scenario.source or scenario.name}: robot.initial.{key}: {e}") from None
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    scenario = _load(args.scenario)
+    preflight(scenario)
+    if args.video:
+        os.environ.setdefault("MUJOCO_GL", "egl")
+    from wheelleg.eval.runner import run_scenario
+
+    stamp = datetime.now().strftime("%Y%m%d-%H%M%S")
+    out = Path(args.out) if args.out else Path("runs") / f"{scenario.name}-{stamp}"
+    result = run_scenario(scenario, out, seed=args.seed, video=args.video,
+                          realtime=args.realtime)
+    m = result.metrics
+    status = "ok" if result.exit_code == 0 else ("FAILED" if m["completed"] else "INCOMPLETE")
+    print(f"{scenario.name}: {status}  ({out})")
+    for e in m.get("expectations", []):
+        mark = "ok  " if e["ok"] else "FAIL"
+        print(f"  {mark} {e['name']}: {e['value']!r} (expected {e['bound']})")
+    if "error" in m:
+        print(f"  error: {m['error']} (see events.jsonl)")
+    return result.exit_code
+
+
+def cmd_list(args: argparse.Namespace) -> int:
+    from wheelleg.scenarios import builtin_descriptions
+
+    for name, text in builtin_descriptions().items():
+        print(f"{name:24s} {text}")
+    return 0
+
+
+def cmd_plot(args: argparse.Namespace) -> int:
+    from wheelleg.eval.telemetry import read_telemetry
+    from wheelleg.viz.plots import plot_run
+
+    run = Path(args.run_dir)
+    metrics_path = run / "metrics.json"
+    if not metrics_path.is_file():
+        raise BadInput(f"{run}: not a run folder (no metrics.json)")
+    scenario = _load(json.loads(metrics_path.read_text())["scenario"])
+    plot_run(read_telemetry(run / "telemetry.parquet"), run / "plots", scenario)
+    print(f"plots written to {run / 'plots'}")
+    return 0
+
+
+def cmd_export(args: argparse.Namespace) -> int:
+    from wheelleg.robot.mjcf import add_ground, robot_spec
+    from wheelleg.robot.urdf import urdf_string
+
+    out = Path(args.out)
+    if args.format == "mjcf":
+        spec = robot_spec()
+        add_ground(spec)
+        spec.compile()
+        out.write_text(spec.to_xml(), encoding="utf-8")
+    else:
+        out.write_text(urdf_string(), encoding="utf-8")
+    print(f"{args.format} written to {out}")
+    return 0
+
+
+def cmd_view(args: argparse.Namespace) -> int:
+    import mujoco.viewer
+
+    from wheelleg.eval.runner import prepare
+
+    scenario = _load(args.scenario)
+    preflight(scenario)
+    sim, supervisor, timeline = prepare(scenario, args.seed)
+    with mujoco.viewer.launch_passive(sim.model, sim.data) as viewer:
+        import time
+
+        while viewer.is_running() and sim.time_s < scenario.duration_s:
+            start = time.perf_counter()
+            obs = sim.observe()
+            sim.apply(supervisor.step(obs, timeline.at(obs.time_s)))
+            sim.step()
+            if int(sim.time_s * 1000) % 16 == 0:
+                viewer.sync()
+            time.sleep(max(0.0, sim.dt - (time.perf_counter() - start)))
+    return 0
+
+
+def parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="wheelleg", description=__doc__)
+    sub = p.add_subparsers(dest="command", required=True)
+    r = sub.add_parser("run", help="run a scenario and write its run folder")
+    r.add_argument("scenario", help="built-in name (see `wheelleg list`) or YAML path")
+    r.add_argument("--out", help="run folder (default runs/<scenario>-<timestamp>)")
+    r.add_argument("--seed", type=int, help="override the scenario's seed")
+    r.add_argument("--video", action="store_true", help="also write video.mp4")
+    r.add_argument("--realtime", action="store_true", help="pace the run at wall-clock speed")
+    r.set_defaults(func=cmd_run)
+    sub.add_parser("list", help="list the built-in scenarios").set_defaults(func=cmd_list)
+    pl = sub.add_parser("plot", help="redraw the figures of a run folder")
+    pl.add_argument("run_dir")
+    pl.set_defaults(func=cmd_plot)
+    model = sub.add_parser("model", help="robot model tools")
+    msub = model.add_subparsers(dest="model_command", required=True)
+    ex = msub.add_parser("export", help="write the robot as MJCF or URDF")
+    ex.add_argument("--format", choices=("mjcf", "urdf"), required=True)
+    ex.add_argument("out")
+    ex.set_defaults(func=cmd_export)
+    v = sub.add_parser("view", help="watch a scenario in MuJoCo's viewer")
+    v.add_argument("scenario")
+    v.add_argument("--seed", type=int)
+    v.set_defaults(func=cmd_view)
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parser().parse_args(argv)
+    try:
+        return args.func(args)
+    except BadInput as e:
+        print(f"wheelleg: {e}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

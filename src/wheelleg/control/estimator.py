@@ -1,0 +1,58 @@
+"""State estimator: IMU and encoders to the wheeled-inverted-pendulum state x_hat.
+
+From the IMU attitude and rates and the joint encoders, through the dynamics library:
+the body CoM and its velocity in Sigma_w, the CoM tilt theta (paper, Section 3.1: the
+angle of the CoM from the z axis about the wheel axis) and its rate, the absolute
+angles and rates of the wheels (encoder plus the calf's own pitch), the forward speed
+R_w * (wheel spin) and the yaw rate. Nothing here reads simulator ground truth.
+"""
+
+from __future__ import annotations
+
+from math import atan2
+
+import numpy as np
+
+from wheelleg.control.types import Observation
+from wheelleg.robot.dynamics import Dynamics
+from wheelleg.robot.joints import WHEELS
+
+ESTIMATE_FIELDS = ("theta_rad", "theta_dot_radps", "com_x_m", "com_z_m", "com_vx_mps",
+                   "com_vz_mps", "v_mps", "yaw_rate_radps", "phi_left_rad", "phi_right_rad",
+                   "phi_dot_left_radps", "phi_dot_right_radps")
+"""Fields of the estimate vector, in order (SI units in each name)."""
+IDX = {name: i for i, name in enumerate(ESTIMATE_FIELDS)}
+
+
+class Estimator:
+    """x_hat from one `Observation` per cycle."""
+
+    def __init__(self, dynamics: Dynamics) -> None:
+        self.dyn = dynamics
+        self.wheel_radius = dynamics.params.geometry.wheel_radius
+        self.x = np.zeros(len(ESTIMATE_FIELDS))
+        m = dynamics.model
+        self._knees = [m.getJointId(f"{s}_knee") for s in dynamics.params.sides]
+
+    def update(self, obs: Observation) -> np.ndarray:
+        """The estimate vector (`ESTIMATE_FIELDS` order) for this observation."""
+        dyn = self.dyn
+        dyn.update(obs.imu_quat, obs.q, obs.imu_gyro_radps, obs.dq)
+        p = dyn.body_com()
+        v = dyn.body_com_velocity()
+        x = self.x
+        x[2], x[3], x[4], x[5] = p[0], p[2], v[0], v[2]
+        x[0] = atan2(p[0], p[2])
+        x[1] = (p[2] * v[0] - p[0] * v[2]) / (p[0] ** 2 + p[2] ** 2)
+        d = dyn.data
+        for k, qi in enumerate(WHEELS):
+            # The wheel's angular velocity about its own axle (local y) is its absolute
+            # spin; its absolute angle is the encoder plus the calf's pitch.
+            Rc = dyn.R_w.T @ d.oMi[self._knees[k]].rotation
+            x[8 + k] = obs.q[qi] + atan2(Rc[0, 2], Rc[2, 2])
+            x[10 + k] = d.v[dyn.wheel_joint_ids[k]].angular[1]
+        x[6] = self.wheel_radius * 0.5 * (x[10] + x[11])
+        # Yaw rate: the world-vertical component of the torso angular velocity.
+        R_torso = d.oMi[1].rotation
+        x[7] = float(R_torso[2] @ obs.imu_gyro_radps)
+        return x

@@ -1,0 +1,69 @@
+"""Joint-space controllers: zero torque, position hold, and the safe damped mode."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from wheelleg.control.posture import pitch_quat
+from wheelleg.control.types import Command, Observation, OperatorCommand
+from wheelleg.robot.dynamics import Dynamics
+from wheelleg.robot.joints import N_ACTUATED, WHEELS, arm, leg
+from wheelleg.robot.params import DEFAULT, RobotParams
+
+
+def joint_gains(params: RobotParams = DEFAULT,
+                stiffness: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
+    """Position-control gains kp [N m/rad], kd [N m s/rad] of every joint (assumed: stiff
+    enough to hold the robot's weight within a degree, damped near critically with the
+    link inertias plus armature, and stable at 1 kHz); wheels get damping only (speed
+    control)."""
+    kp, kd = np.zeros(N_ACTUATED), np.zeros(N_ACTUATED)
+    for side in params.sides:
+        kp[list(leg(side))], kd[list(leg(side))] = 2500.0 * stiffness, 50.0 * stiffness
+        kp[list(arm(side))], kd[list(arm(side))] = 800.0 * stiffness, 15.0 * stiffness
+    kd[list(WHEELS)] = 4.0
+    return kp, kd
+
+
+class Passive:
+    """Zero torque on every joint."""
+
+    def step(self, observation: Observation, command: OperatorCommand) -> Command:
+        return Command()
+
+
+class JointHold:
+    """Holds a joint posture by position control, wheels braked by speed control.
+
+    With `support` (the feet the posture stands on and the torso pitch) the drives also
+    get the static torques of that posture as feed-forward, from the dynamics library,
+    so the PD only corrects what the model misses instead of sagging under the weight.
+    """
+
+    def __init__(self, q_hold: np.ndarray, params: RobotParams = DEFAULT,
+                 stiffness: float = 1.0, support: tuple[list[str], float] | None = None,
+                 dynamics: Dynamics | None = None) -> None:
+        self.command = Command()
+        self.command.kp, self.command.kd = joint_gains(params, stiffness)
+        self.command.q_ref = np.asarray(q_hold, dtype=float).copy()
+        if support is not None:
+            feet, torso_pitch = support
+            dyn = dynamics or Dynamics(params)
+            dyn.update(pitch_quat(torso_pitch), self.command.q_ref)
+            self.command.tau_ff = dyn.support_torques(feet)[0]
+
+    def step(self, observation: Observation, command: OperatorCommand) -> Command:
+        return self.command
+
+
+class SafeDamping:
+    """After a fall or fault: no stiffness, joints damped, wheels braked."""
+
+    def __init__(self, params: RobotParams = DEFAULT) -> None:
+        self.command = Command()
+        _, kd = joint_gains(params)
+        self.command.kd = 0.5 * kd
+        self.command.kd[list(WHEELS)] = 4.0
+
+    def step(self, observation: Observation, command: OperatorCommand) -> Command:
+        return self.command

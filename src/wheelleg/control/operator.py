@@ -1,0 +1,88 @@
+"""The scripted operator: a timeline of setpoints and mode requests.
+
+Plays the role of the paper's remote operator (Section 5): at each entry's time the
+given setpoints move, linearly over the entry's ramp, to their new values; the others
+keep theirs. A mode request is issued once, at its time.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from math import radians
+from typing import Protocol
+
+from wheelleg.control.types import Mode, OperatorCommand
+
+SETPOINTS = ("v_mps", "yaw_rate_radps", "com_height_m", "torso_height_m", "hip_roll_rad")
+"""Operator setpoints, as fields of `OperatorCommand`."""
+
+
+class Entry(Protocol):
+    """What the operator reads of a timeline entry (see the scenario schema)."""
+
+    t_s: float
+    ramp_s: float
+    request: str | None
+
+
+@dataclass
+class _Ramp:
+    t0: float
+    """[s]"""
+    t1: float
+    """[s]"""
+    start: float | None
+    end: float
+
+
+def _entry_value(entry: Entry, name: str) -> float | None:
+    if name == "hip_roll_rad":
+        deg = getattr(entry, "hip_roll_deg", None)
+        return None if deg is None else radians(deg)
+    return getattr(entry, name, None)
+
+
+class Timeline:
+    """Setpoints and requests over time, from a scenario's operator timeline."""
+
+    def __init__(self, entries: list[Entry], initial: OperatorCommand | None = None) -> None:
+        initial = initial or OperatorCommand()
+        self._ramps: dict[str, list[_Ramp]] = {}
+        for name in SETPOINTS:
+            value = getattr(initial, name)
+            ramps = []
+            for e in entries:
+                target = _entry_value(e, name)
+                if target is None:
+                    continue
+                ramps.append(_Ramp(e.t_s, e.t_s + e.ramp_s, value, target))
+                value = target
+            self._ramps[name] = ramps
+        self._initial = initial
+        self._requests = [(e.t_s, Mode(e.request)) for e in entries if e.request is not None]
+        self._next_request = 0
+
+    def _value(self, name: str, t: float) -> float | None:
+        value = getattr(self._initial, name)
+        for r in self._ramps[name]:
+            if t < r.t0:
+                break
+            if t >= r.t1 or r.start is None:
+                value = r.end
+            else:
+                value = r.start + (r.end - r.start) * (t - r.t0) / (r.t1 - r.t0)
+        return value
+
+    def at(self, t_s: float) -> OperatorCommand:
+        """The operator's command at time `t_s` [s]; a request appears in exactly one
+        command, the first at or after its time."""
+        cmd = OperatorCommand(**{name: self._value(name, t_s) for name in SETPOINTS})
+        if cmd.v_mps is None:
+            cmd.v_mps = 0.0
+        if cmd.yaw_rate_radps is None:
+            cmd.yaw_rate_radps = 0.0
+        pending = self._requests[self._next_request:self._next_request + 1]
+        if pending and pending[0][0] <= t_s:
+            cmd.request = self._requests[self._next_request][1]
+            self._next_request += 1
+        return cmd

@@ -1,0 +1,98 @@
+"""Plain data between the robot (simulated or real) and the controllers.
+
+Controllers see the robot only through an `Observation` and answer with a `Command`;
+nothing here knows about a simulator, so the same controller runs against a real
+robot's driver.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from enum import StrEnum
+
+import numpy as np
+
+from wheelleg.robot.joints import N_ACTUATED
+
+
+@dataclass
+class Observation:
+    """What the robot's sensors report at one control cycle."""
+
+    time_s: float
+    """Controller clock [s]."""
+    imu_quat: np.ndarray
+    """Torso attitude from the IMU's filter, world-from-torso, (w, x, y, z)."""
+    imu_gyro_radps: np.ndarray
+    """Torso angular velocity in the torso frame [rad/s], (3,)."""
+    imu_accel_mps2: np.ndarray
+    """Specific force in the torso frame [m/s^2], (3,)."""
+    q: np.ndarray
+    """Actuated joint positions, `wheelleg.robot.joints` order [rad], (14,). Wheel
+    encoders count continuously."""
+    dq: np.ndarray
+    """Actuated joint velocities [rad/s], (14,)."""
+    ankle_force_n: np.ndarray
+    """Force of the calf on the wheel assembly in each ankle frame [N], (2, 3)."""
+    ankle_torque_nm: np.ndarray
+    """Torque of the calf on the wheel assembly in each ankle frame [N m], (2, 3)."""
+
+
+@dataclass
+class Command:
+    """Per-joint drive command, the usual motor-driver form.
+
+    Each drive applies tau = tau_ff + kp (q_ref - q) + kd (dq_ref - dq), then clips to
+    its torque limit. Torque control: kp = kd = 0. Speed control: kp = 0, kd > 0 with
+    dq_ref. Position control: kp, kd > 0.
+    """
+
+    tau_ff: np.ndarray = field(default_factory=lambda: np.zeros(N_ACTUATED))
+    """Feed-forward torque [N m]."""
+    q_ref: np.ndarray = field(default_factory=lambda: np.zeros(N_ACTUATED))
+    """Position target [rad]."""
+    dq_ref: np.ndarray = field(default_factory=lambda: np.zeros(N_ACTUATED))
+    """Velocity target [rad/s]."""
+    kp: np.ndarray = field(default_factory=lambda: np.zeros(N_ACTUATED))
+    """Position gain [N m/rad]."""
+    kd: np.ndarray = field(default_factory=lambda: np.zeros(N_ACTUATED))
+    """Velocity gain [N m s/rad]."""
+
+
+class Mode(StrEnum):
+    """Locomotion modes and transitions the supervisor moves between."""
+
+    PASSIVE = "passive"
+    """Zero torque."""
+    HOLD = "hold"
+    """Joint position hold, wheels braked."""
+    BALANCE = "balance"
+    """Upright balanced moving on two wheels."""
+    CRAWL = "crawl"
+    """Crawling on four limbs."""
+    KNEEL = "kneel"
+    """Kneeling down from balance, then kneeling."""
+    CRAWL_TO_KNEEL = "crawl_to_kneel"
+    KNEEL_TO_CRAWL = "kneel_to_crawl"
+    STANDUP = "standup"
+    """Standing recovery from kneeling."""
+    SAFE = "safe"
+    """Fallen or faulted: joints damped, wheels braked."""
+
+
+@dataclass
+class OperatorCommand:
+    """What the operator (teleop, a scripted timeline or the autonomy) asks for."""
+
+    v_mps: float = 0.0
+    """Forward velocity reference v_ref [m/s]."""
+    yaw_rate_radps: float = 0.0
+    """Yaw rate reference [rad/s] (the paper's v_turn as a rate)."""
+    com_height_m: float | None = None
+    """Balanced CoM height reference h_ref [m]; None keeps the current one."""
+    torso_height_m: float | None = None
+    """Crawling torso height reference H_torso [m]; None keeps the current one."""
+    hip_roll_rad: float | None = None
+    """Crawling turn by hip roll beta_1 [rad]; None lets the path follower choose."""
+    request: Mode | None = None
+    """A mode transition request (kneel, crawl, stand...), None for none."""

@@ -1,0 +1,193 @@
+"""Runs a scenario and writes its run folder (the artifact contract of DESIGN.md)."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import time
+import traceback
+from collections.abc import Iterator
+from contextlib import contextmanager
+from dataclasses import asdict, dataclass
+from math import radians
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from wheelleg.control.operator import Timeline
+from wheelleg.control.posture import initial_posture
+from wheelleg.control.supervisor import Event, Supervisor
+from wheelleg.control.types import Mode
+from wheelleg.eval.metrics import generic_metrics
+from wheelleg.eval.telemetry import MODES, TelemetryWriter, read_telemetry
+from wheelleg.robot.dynamics import Dynamics
+from wheelleg.scenarios.schema import Scenario
+from wheelleg.sim.simulation import Simulation
+
+
+@dataclass
+class RunResult:
+    """What a run ended with."""
+
+    out_dir: Path
+    metrics: dict[str, Any]
+
+    @property
+    def exit_code(self) -> int:
+        """0 completed and every expectation held, 1 otherwise."""
+        return 0 if self.metrics["completed"] and self.metrics["success"] else 1
+
+
+class EventLog:
+    """events.jsonl: one JSON object per line, flushed as written."""
+
+    def __init__(self, path: Path) -> None:
+        self._f = path.open("w", encoding="utf-8")
+
+    def write(self, event: Event) -> None:
+        self._f.write(json.dumps(asdict(event)) + "\n")
+        self._f.flush()
+
+    def close(self) -> None:
+        self._f.close()
+
+
+@contextmanager
+def _stop_on_signals() -> Iterator[dict[str, str | None]]:
+    """SIGINT/SIGTERM end the loop cleanly (the run is then `completed: false`)."""
+    flag: dict[str, str | None] = {"signal": None}
+
+    def handler(signum, _frame):
+        flag["signal"] = signal.Signals(signum).name
+
+    old = {s: signal.signal(s, handler) for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield flag
+    finally:
+        for s, h in old.items():
+            signal.signal(s, h)
+
+
+def _finite(obj: Any) -> Any:
+    """JSON has no NaN or infinity: they become null."""
+    if isinstance(obj, dict):
+        return {k: _finite(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [_finite(v) for v in obj]
+    if isinstance(obj, float | np.floating):
+        return float(obj) if np.isfinite(obj) else None
+    if isinstance(obj, np.bool_ | np.integer):
+        return obj.item()
+    return obj
+
+
+def _write_json(path: Path, obj: Any) -> None:
+    tmp = path.with_suffix(".tmp")
+    tmp.write_text(json.dumps(_finite(obj), indent=2, allow_nan=False) + "\n", encoding="utf-8")
+    os.replace(tmp, path)
+
+
+def run_scenario(scenario: Scenario, out_dir: Path, seed: int | None = None,
+                 video: bool = False, realtime: bool = False, plots: bool = True) -> RunResult:
+    """Simulate `scenario`, write the run folder `out_dir`, return the metrics."""
+    seed = scenario.seed if seed is None else seed
+    out_dir.mkdir(parents=True, exist_ok=True)
+    events = EventLog(out_dir / "events.jsonl")
+    wall0 = time.perf_counter()
+    metrics: dict[str, Any] = {"scenario": scenario.name, "seed": seed, "completed": False,
+                               "success": False}
+    try:
+        metrics.update(_simulate(scenario, out_dir, seed, events, video, realtime))
+    except Exception as exc:  # a bug must still leave a complete run folder
+        events.write(Event(0.0, "fault", f"run aborted: {type(exc).__name__}: {exc}",
+                           {"traceback": traceback.format_exc()}))
+        metrics["error"] = f"{type(exc).__name__}: {exc}"
+    finally:
+        events.close()
+    metrics["wall_time_s"] = time.perf_counter() - wall0
+    if metrics.get("sim_time_s"):
+        metrics["realtime_factor"] = metrics["sim_time_s"] / metrics["wall_time_s"]
+    _write_json(out_dir / "metrics.json", metrics)
+    if plots and (out_dir / "telemetry.parquet").exists() and "error" not in metrics:
+        from wheelleg.viz.plots import plot_run
+
+        plot_run(read_telemetry(out_dir / "telemetry.parquet"), out_dir / "plots", scenario)
+    return RunResult(out_dir, metrics)
+
+
+def prepare(scenario: Scenario, seed: int | None = None) -> tuple[Simulation, Supervisor, Timeline]:
+    """The simulated robot placed in its starting pose, its supervisor and operator."""
+    sim = Simulation(scenario, seed)
+    init = scenario.robot.initial
+    q0, pitch0 = initial_posture(init.pose, Dynamics(), init.com_height_m, init.torso_height_m)
+    sim.place(q0, pitch0 + radians(init.pitch_deg), init.x_m, init.y_m, radians(init.yaw_deg))
+    supervisor = Supervisor(Mode(init.mode), init.pose, q0, pitch0)
+    return sim, supervisor, Timeline(scenario.operator.timeline)
+
+
+def _simulate(scenario: Scenario, out_dir: Path, seed: int, events: EventLog, video: bool,
+              realtime: bool) -> dict[str, Any]:
+    sim, supervisor, timeline = prepare(scenario, seed)
+    telemetry = TelemetryWriter(out_dir / "telemetry.parquet", sim)
+    recorder = None
+    if video:
+        from wheelleg.viz.video import VideoRecorder
+
+        recorder = VideoRecorder(sim.model, out_dir / "video.mp4")
+    n_steps = round(scenario.duration_s / sim.dt)
+    cycle_ns = np.zeros(n_steps, dtype=np.int64)
+    mode_index = {m: MODES.index(m.value) for m in Mode}
+    faulted = False
+    done = 0
+    with _stop_on_signals() as stop:
+        wall_start = time.perf_counter()
+        for k in range(n_steps):
+            obs = sim.observe()
+            op = timeline.at(obs.time_s)
+            t0 = time.perf_counter_ns()
+            cmd = supervisor.step(obs, op)
+            cycle_ns[k] = time.perf_counter_ns() - t0
+            sim.apply(cmd)
+            sim.step()
+            telemetry.capture(mode_index[supervisor.mode], op.v_mps, op.yaw_rate_radps,
+                              supervisor.estimate)
+            if supervisor.events:
+                for e in supervisor.events:
+                    events.write(e)
+                supervisor.events.clear()
+            if sim.drives.nonfinite and not faulted:
+                faulted = True
+                events.write(Event(sim.time_s, "fault", "non-finite joint command dropped"))
+            if recorder is not None:
+                recorder.maybe_capture(sim.data)
+            if realtime:
+                ahead = sim.time_s - (time.perf_counter() - wall_start)
+                if ahead > 0:
+                    time.sleep(ahead)
+            done = k + 1
+            if stop["signal"]:
+                events.write(Event(sim.time_s, "warning", f"stopped by {stop['signal']}"))
+                break
+    telemetry.flush()
+    if recorder is not None:
+        recorder.close()
+    tel = read_telemetry(out_dir / "telemetry.parquet")
+    out = generic_metrics(tel)
+    cycles_us = cycle_ns[:done] / 1e3
+    out.update({
+        "completed": done == n_steps,
+        "sim_time_s": float(done * sim.dt),
+        "control_cycle_us": {"p50": float(np.percentile(cycles_us, 50)),
+                             "p99": float(np.percentile(cycles_us, 99)),
+                             "max": float(cycles_us.max())},
+    })
+    checks = []
+    for e in scenario.expectations:
+        value = out.get(e.metric)
+        checks.append({"name": e.name, "metric": e.metric, "value": value, "bound": e.bound,
+                       "ok": e.check(value)})
+    out["expectations"] = checks
+    out["success"] = out["completed"] and all(c["ok"] for c in checks)
+    return out

@@ -1,0 +1,229 @@
+"""The dynamics library: a Pinocchio model of the robot for the controllers.
+
+Built from the same kinematic tree as the MuJoCo model (not parsed from a file, so it
+cannot inherit a parser's bugs; tests hold the two to the same mass matrix). It gives
+the quantities the paper's controllers ask of "the dynamics library": the body CoM and
+its velocity in the wheel-axis frame (5)/(23), the CoM Jacobian (29), the body's
+composite inertia, and from them h, I_theta, I_gamma (12)-(14).
+
+"Body" means everything but the two drive wheels: the pendulum of the wheeled inverted
+pendulum model (paper, Section 3.2.1).
+
+The wheel-axis frame Sigma_w: origin at the midpoint of the two drive-wheel centres,
+z up (world vertical), y along the horizontal projection of the axle (left wheel side),
+x = y cross z, forward.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from wheelleg.robot.joints import ACTUATED
+from wheelleg.robot.params import DEFAULT, RobotParams
+from wheelleg.robot.tree import RobotTree, build_tree
+
+
+def _joint_model(axis: tuple[float, float, float]) -> pin.JointModel:
+    named = {(1.0, 0.0, 0.0): pin.JointModelRX, (0.0, 1.0, 0.0): pin.JointModelRY,
+             (0.0, 0.0, 1.0): pin.JointModelRZ}
+    if tuple(axis) in named:
+        return named[tuple(axis)]()
+    return pin.JointModelRevoluteUnaligned(np.asarray(axis, dtype=float))
+
+
+def _inertia(body_inertial) -> pin.Inertia:
+    return pin.Inertia(body_inertial.mass_kg, np.asarray(body_inertial.com_m),
+                       np.diag(body_inertial.inertia_kgm2))
+
+
+def build_pinocchio(params: RobotParams = DEFAULT, tree: RobotTree | None = None) -> pin.Model:
+    """The robot as a Pinocchio model: free-flyer torso, then the tree's joints in order.
+
+    Welded bodies (the ankle sensor frames) become frames of their parent joint. Every
+    body gets a BODY frame of its own name.
+    """
+    tree = tree or build_tree(params)
+    model = pin.Model()
+    model.name = "bhr_w"
+    # body name -> (joint id carrying it, placement of the body frame in that joint)
+    carrier: dict[str, tuple[int, pin.SE3]] = {}
+    armature: list[float] = [0.0] * 6
+    for b in tree.bodies:
+        if b.parent is None:
+            jid = model.addJoint(0, pin.JointModelFreeFlyer(), pin.SE3.Identity(), "root")
+            placement = pin.SE3.Identity()
+        else:
+            parent_jid, parent_pose = carrier[b.parent]
+            offset = parent_pose * pin.SE3(np.eye(3), np.asarray(b.pos))
+            if b.joint is None:
+                jid, placement = parent_jid, offset
+            else:
+                j = b.joint
+                jid = model.addJoint(parent_jid, _joint_model(b.axis), offset, j.name)
+                lo, hi = j.range_rad
+                big = 1e3
+                model.lowerPositionLimit[model.idx_qs[jid]] = lo if np.isfinite(lo) else -big
+                model.upperPositionLimit[model.idx_qs[jid]] = hi if np.isfinite(hi) else big
+                armature.append(j.armature_kgm2)
+                placement = pin.SE3.Identity()
+        if b.inertial.mass_kg > 0:
+            model.appendBodyToJoint(jid, _inertia(b.inertial), placement)
+        model.addFrame(pin.Frame(b.name, jid, placement, pin.FrameType.BODY))
+        carrier[b.name] = (jid, placement)
+    model.armature = np.asarray(armature)
+    return model
+
+
+@dataclass
+class Pendulum:
+    """The wheeled-inverted-pendulum quantities of the current posture (12)-(14)."""
+
+    h_m: float
+    """Distance from the wheel axis to the body CoM (12) [m]."""
+    I_theta_kgm2: float
+    """Body inertia about the wheel axis (13) [kg m^2]."""
+    I_gamma_kgm2: float
+    """Body inertia about the vertical through the axle midpoint (14) [kg m^2]."""
+    com_m: np.ndarray
+    """Body CoM in Sigma_w [m], (3,)."""
+
+
+class Dynamics:
+    """Body CoM, CoM Jacobian and pendulum inertias of the robot at a given state.
+
+    The state is what the robot measures: the torso attitude (IMU) and the actuated
+    joint angles; the base position does not matter for anything expressed in Sigma_w.
+    Call `update` once per control cycle, then read what is needed.
+    """
+
+    def __init__(self, params: RobotParams = DEFAULT) -> None:
+        self.params = params
+        self.model = build_pinocchio(params)
+        self.data = self.model.createData()
+        m = self.model
+        self.total_mass_kg = float(pin.computeTotalMass(m))
+        self.wheel_joint_ids = [m.getJointId(f"{s}_wheel") for s in params.sides]
+        self.wheel_mass_kg = float(sum(m.inertias[j].mass for j in self.wheel_joint_ids))
+        self.body_mass_kg = self.total_mass_kg - self.wheel_mass_kg
+        # Columns of the actuated joints in the Pinocchio velocity vector.
+        self.v_index = np.array([m.idx_vs[m.getJointId(n)] for n in ACTUATED])
+        self.q_index = np.array([m.idx_qs[m.getJointId(n)] for n in ACTUATED])
+        self.q = pin.neutral(m)
+        self.v = np.zeros(m.nv)
+        self._R_w = np.eye(3)
+        self._origin = np.zeros(3)
+
+    def configuration(self, imu_quat_wxyz: np.ndarray, q_act: np.ndarray) -> np.ndarray:
+        """Pinocchio configuration with the torso at the origin [m] and the given attitude."""
+        q = self.q.copy()
+        w, x, y, z = imu_quat_wxyz
+        q[3:7] = (x, y, z, w)
+        q[self.q_index] = q_act
+        return q
+
+    def update(self, imu_quat_wxyz: np.ndarray, q_act: np.ndarray,
+               gyro_radps: np.ndarray | None = None, dq_act: np.ndarray | None = None) -> None:
+        """Set the state: torso attitude (w, x, y, z), joint angles [rad] and, for
+        velocities, the torso angular velocity in the torso frame [rad/s] and joint
+        velocities [rad/s] (`wheelleg.robot.joints` order)."""
+        self.q = self.configuration(imu_quat_wxyz, q_act)
+        self.v[:] = 0.0
+        if gyro_radps is not None:
+            self.v[3:6] = gyro_radps
+        if dq_act is not None:
+            self.v[self.v_index] = dq_act
+        m, d = self.model, self.data
+        pin.forwardKinematics(m, d, self.q, self.v)
+        pin.computeJointJacobians(m, d, self.q)
+        pin.jacobianCenterOfMass(m, d, self.q, False)
+        pL, pR = (d.oMi[j].translation for j in self.wheel_joint_ids)
+        self._origin = 0.5 * (pL + pR)
+        axle = pL - pR
+        y = np.array([axle[0], axle[1], 0.0])
+        y /= np.linalg.norm(y)
+        self._R_w = np.column_stack((np.cross(y, (0.0, 0.0, 1.0)), y, (0.0, 0.0, 1.0)))
+
+    @property
+    def R_w(self) -> np.ndarray:
+        """Orientation of Sigma_w in the (torso-at-origin) world frame, (3, 3)."""
+        return self._R_w
+
+    def to_wheel_frame(self, p_world: np.ndarray) -> np.ndarray:
+        """A point of the (torso-at-origin) world frame, in Sigma_w [m]."""
+        return self._R_w.T @ (p_world - self._origin)
+
+    def _wheel_jacobians(self) -> tuple[np.ndarray, np.ndarray]:
+        frame = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+        return tuple(pin.getJointJacobian(self.model, self.data, j, frame)[:3]
+                     for j in self.wheel_joint_ids)
+
+    def body_com(self) -> np.ndarray:
+        """Body CoM (all but the drive wheels) in Sigma_w [m], (3,): P_CoM of (5)/(23)."""
+        d = self.data
+        pL, pR = (d.oMi[j].translation for j in self.wheel_joint_ids)
+        mw = self.wheel_mass_kg / 2
+        c = (self.total_mass_kg * d.com[0] - mw * (pL + pR)) / self.body_mass_kg
+        return self.to_wheel_frame(c)
+
+    def com_jacobian(self) -> np.ndarray:
+        """Jacobian (29) of the body CoM relative to the axle midpoint, in Sigma_w axes,
+        (3, 3 + 14): columns are the torso angular velocity (torso frame) then the
+        actuated joint velocities. Base translation does not move the relative CoM; the
+        turning of Sigma_w itself (a yaw of the axle) is not included."""
+        JL, JR = self._wheel_jacobians()
+        mw = self.wheel_mass_kg / 2
+        J = (self.total_mass_kg * self.data.Jcom - mw * (JL + JR)) / self.body_mass_kg
+        J = self._R_w.T @ (J - 0.5 * (JL + JR))
+        return np.hstack((J[:, 3:6], J[:, self.v_index]))
+
+    def body_com_velocity(self) -> np.ndarray:
+        """Velocity of the body CoM relative to the axle midpoint, Sigma_w axes [m/s]."""
+        return self.com_jacobian() @ np.concatenate((self.v[3:6], self.v[self.v_index]))
+
+    def pendulum(self) -> Pendulum:
+        """h, I_theta, I_gamma of the current posture, by (12)-(14)."""
+        m, d = self.model, self.data
+        pin.ccrba(m, d, self.q, self.v)
+        total = pin.SE3(np.eye(3), d.com[0]).act(d.Ig)
+        body = total
+        for j in self.wheel_joint_ids:
+            body = body - d.oMi[j].act(m.inertias[j])
+        I_com = self._R_w.T @ body.inertia @ self._R_w
+        p = self.body_com()
+        h = float(np.hypot(p[0], p[2]))
+        M = self.body_mass_kg
+        return Pendulum(h_m=h, I_theta_kgm2=float(I_com[1, 1] + M * h * h),
+                        I_gamma_kgm2=float(I_com[2, 2] + M * p[0] ** 2), com_m=p)
+
+    def support_torques(self, feet: list[str]) -> tuple[np.ndarray, np.ndarray]:
+        """Joint torques [N m] that hold the current posture statically on `feet`, and
+        the vertical ground forces [N] they assume.
+
+        Feet are named by their joint: wheels ('left_wheel', 'right_wrist_wheel', ...)
+        touching the ground below their axle, or knee pads ('left_knee'). The gravity
+        wrench on the floating base is balanced by vertical contact forces (the
+        least-norm distribution of the weight over the feet), and the actuated joints
+        take the rest of the gravity torques: tau = S (g(q) - sum_i J_i^T f_i z).
+        Needs `update` with the attitude.
+        """
+        m, d = self.model, self.data
+        g = pin.computeGeneralizedGravity(m, d, self.q)
+        frame = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+        # A foot touches the ground straight below its joint axis (a wheel's axle, the
+        # knee pad's centre), where the vertical velocity is the joint origin's: the
+        # Jacobian's z row serves for the contact point.
+        Jz = np.asarray([pin.getJointJacobian(m, d, m.getJointId(foot), frame)[2]
+                         for foot in feet])
+        # Base rows: 6 equations, of which z force, roll and pitch moment carry gravity.
+        f = np.linalg.lstsq(Jz[:, :6].T, g[:6], rcond=None)[0]
+        tau = g - Jz.T @ f
+        return tau[self.v_index], f
+
+    def frame_position(self, name: str) -> np.ndarray:
+        """Origin of a body frame (e.g. 'left_wheel', 'left_calf' = knee) in Sigma_w [m]."""
+        fid = self.model.getFrameId(name)
+        return self.to_wheel_frame(pin.updateFramePlacement(self.model, self.data, fid).translation)
+

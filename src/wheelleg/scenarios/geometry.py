@@ -1,0 +1,117 @@
+"""Plane geometry of the scenario world: tunnel centrelines and their pieces.
+
+Pure geometry, shared by the world builder (walls and ceilings), the operator (a
+tunnel's centreline as a path to follow: the map is the operator's knowledge, not the
+robot's state) and the evaluation (lateral error, passed the exit).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from math import ceil, cos, radians, sin
+
+import numpy as np
+
+ARC_PIECE_RAD = radians(5.0)
+"""Arcs are built from straight pieces spanning at most this angle [rad]."""
+
+
+@dataclass(frozen=True)
+class Pose2:
+    """A point [m] and a heading [rad] in the ground plane."""
+
+    x: float
+    y: float
+    yaw: float
+
+    def advance(self, distance: float) -> Pose2:
+        return Pose2(self.x + distance * cos(self.yaw), self.y + distance * sin(self.yaw),
+                     self.yaw)
+
+    def lateral(self, offset: float) -> Pose2:
+        """The point `offset` [m] to the left (+) or right (-) of this pose."""
+        return Pose2(self.x - offset * sin(self.yaw), self.y + offset * cos(self.yaw), self.yaw)
+
+
+@dataclass(frozen=True)
+class Piece:
+    """A straight stretch of centreline: from `start`, `length` [m] along its heading.
+    On an arc of radius `radius` [m] (signed, + turning left; 0 for straight) the
+    walls at a lateral offset are shorter or longer than the centreline."""
+
+    start: Pose2
+    length: float
+    radius: float = 0.0
+
+    def offset(self, lateral: float) -> Pose2:
+        """Midpoint of the piece shifted `lateral` [m] to the left."""
+        return self.start.advance(self.length / 2).lateral(lateral)
+
+    def length_at(self, lateral: float) -> float:
+        """Length of the piece at a lateral offset [m] (the wall on each side)."""
+        if self.radius == 0.0:
+            return self.length
+        return self.length * abs(1.0 - lateral / self.radius)
+
+
+def tunnel_pieces(tunnel) -> list[Piece]:
+    """The tunnel's centreline as straight pieces, arcs split into short chords."""
+    return _walk(tunnel)[0]
+
+
+def _walk(tunnel) -> tuple[list[Piece], Pose2]:
+    pose = Pose2(tunnel.start.x_m, tunnel.start.y_m, radians(tunnel.start.yaw_deg))
+    pieces: list[Piece] = []
+    for seg in tunnel.segments:
+        if seg.straight_m is not None:
+            pieces.append(Piece(pose, seg.straight_m))
+            pose = pose.advance(seg.straight_m)
+            continue
+        angle = radians(seg.angle_deg)
+        n = max(1, ceil(abs(angle) / ARC_PIECE_RAD))
+        step = angle / n
+        radius = seg.arc_radius_m if angle > 0 else -seg.arc_radius_m
+        chord = 2 * seg.arc_radius_m * sin(abs(step) / 2)
+        for _ in range(n):
+            # A chord leaves at half the turn it spans.
+            mid = Pose2(pose.x, pose.y, pose.yaw + step / 2)
+            pieces.append(Piece(mid, chord, radius))
+            end = mid.advance(chord)
+            pose = Pose2(end.x, end.y, pose.yaw + step)
+    return pieces, pose
+
+
+def centreline(tunnel, spacing_m: float = 0.02) -> np.ndarray:
+    """Points along the tunnel centreline, entrance to exit, at about `spacing_m` [m],
+    (N, 2)."""
+    pts = []
+    for piece in tunnel_pieces(tunnel):
+        n = max(1, ceil(piece.length / spacing_m))
+        for k in range(n):
+            p = piece.start.advance(piece.length * k / n)
+            pts.append((p.x, p.y))
+    last = exit_pose(tunnel)
+    pts.append((last.x, last.y))
+    return np.asarray(pts)
+
+
+def exit_pose(tunnel) -> Pose2:
+    """Exit centre and heading of the tunnel."""
+    return _walk(tunnel)[1]
+
+
+def polyline_distance(points: np.ndarray, xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Signed lateral distance (+ left) [m] and arc length [m] of each point `xy` (M, 2)
+    from the polyline `points` (N, 2), by its nearest segment."""
+    a, b = points[:-1], points[1:]
+    ab = b - a
+    seg_len = np.linalg.norm(ab, axis=1)
+    cum = np.concatenate(([0.0], np.cumsum(seg_len)))
+    ap = xy[:, None, :] - a[None]
+    t = np.clip((ap * ab[None]).sum(-1) / (seg_len**2)[None], 0.0, 1.0)
+    nearest = a[None] + t[..., None] * ab[None]
+    d = np.linalg.norm(xy[:, None, :] - nearest, axis=-1)
+    k = d.argmin(axis=1)
+    rows = np.arange(len(xy))
+    cross = ab[k, 0] * ap[rows, k, 1] - ab[k, 1] * ap[rows, k, 0]
+    return np.sign(cross) * d[rows, k], cum[k] + t[rows, k] * seg_len[k]

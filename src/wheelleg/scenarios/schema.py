@@ -1,0 +1,532 @@
+"""The scenario schema: pydantic models of a scenario YAML file.
+
+Units are SI except angles given by a human in the YAML, which are degrees and say so
+in their name (`_deg`); consumers convert them to radians. Every model forbids
+unknown keys, infinities and NaNs, so a typo fails loudly instead of being ignored.
+The documentation of every key is docs/scenarios.md.
+"""
+
+from __future__ import annotations
+
+import difflib
+import numbers
+from typing import Annotated, Any, Literal
+
+import numpy as np
+from pydantic import (
+    BaseModel,
+    BeforeValidator,
+    ConfigDict,
+    Field,
+    NonNegativeFloat,
+    PositiveFloat,
+    field_validator,
+    model_validator,
+)
+
+from wheelleg.robot.tree import build_tree
+
+ROBOT_BODIES: tuple[str, ...] = tuple(b.name for b in build_tree().bodies if b.inertial.mass_kg > 0)
+"""Bodies a push may act on: the robot's links with mass (massless frames excluded)."""
+
+Mode = Literal["passive", "hold", "balance", "crawl", "kneel"]
+"""Controller the robot starts in: zero torques, joint position hold, two-wheel
+balance, four-limb crawl, kneeling."""
+
+Pose = Literal["stand", "squat", "crawl", "kneel"]
+"""Posture the robot is placed in at t = 0."""
+
+Request = Literal["kneel", "crawl", "stand", "crawl_to_kneel", "kneel_to_crawl", "safe"]
+"""Mode transition an operator can request from the supervisor."""
+
+_POSES_OF_MODE: dict[str, tuple[str, ...]] = {
+    "balance": ("stand", "squat"),
+    "crawl": ("crawl",),
+    "kneel": ("kneel",),
+}
+"""Poses a controller can start from; passive and hold start from any pose."""
+
+
+class KeyPathError(ValueError):
+    """A validation problem at `loc`, a key path relative to the model being validated.
+
+    Pydantic locates a validator's error at the model; this carries the exact key so
+    the loader's one-line message can name it.
+    """
+
+    def __init__(self, loc: tuple[str | int, ...], problem: str) -> None:
+        super().__init__(problem)
+        self.loc = loc
+        self.problem = problem
+
+
+def show_value(value: Any, limit: int = 60) -> str:
+    """A short, one-line rendering of a YAML value for error messages (YAML spelling)."""
+    if value is None:
+        text = "null"
+    elif isinstance(value, bool):
+        text = "true" if value else "false"
+    else:
+        text = repr(value)
+    return text if len(text) <= limit else text[: limit - 1] + "…"
+
+
+def _fixed_length(n: int) -> BeforeValidator:
+    # Without this, a 2-element list for a 3-vector is reported as "[2]: missing".
+    def check(value: Any) -> Any:
+        if isinstance(value, list | tuple) and len(value) != n:
+            raise KeyPathError((), f"must be a list of {n} numbers, got {show_value(value)}")
+        return value
+
+    return BeforeValidator(check)
+
+
+Vec2 = Annotated[tuple[float, float], _fixed_length(2)]
+Vec3 = Annotated[tuple[float, float, float], _fixed_length(3)]
+PositiveVec3 = Annotated[tuple[PositiveFloat, PositiveFloat, PositiveFloat], _fixed_length(3)]
+
+
+class StrictModel(BaseModel):
+    """Base of every scenario model: unknown keys and non-finite numbers are errors."""
+
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
+
+    @model_validator(mode="before")
+    @classmethod
+    def _reject_unknown_keys(cls, data: Any) -> Any:
+        # Done here rather than by extra="forbid" alone, to suggest the key meant.
+        if isinstance(data, dict):
+            for key in data:
+                if key not in cls.model_fields:
+                    close = difflib.get_close_matches(str(key), list(cls.model_fields), n=1)
+                    hint = f" (did you mean {close[0]!r}?)" if close else ""
+                    raise KeyPathError((str(key),), f"unknown key{hint}")
+        return data
+
+
+# --- world -------------------------------------------------------------------------
+
+
+class Ground(StrictModel):
+    """The ground plane."""
+
+    friction: NonNegativeFloat = Field(
+        1.0, description="Sliding friction coefficient [dimensionless]."
+    )
+
+
+class PlanarPose(StrictModel):
+    """A position and heading on the ground plane."""
+
+    x_m: float = Field(0.0, description="World x [m].")
+    y_m: float = Field(0.0, description="World y [m].")
+    yaw_deg: float = Field(0.0, description="Heading from +x, positive counter-clockwise [deg].")
+
+
+class TunnelSegment(StrictModel):
+    """One piece of a tunnel's centreline: EITHER `straight_m` OR `arc_radius_m` and
+    `angle_deg`."""
+
+    straight_m: PositiveFloat | None = Field(None, description="Straight length [m].")
+    arc_radius_m: PositiveFloat | None = Field(None, description="Centreline radius [m].")
+    angle_deg: float | None = Field(
+        None, description="Angle turned, positive turns left, 0 < |angle| <= 360 [deg]."
+    )
+
+    @model_validator(mode="after")
+    def _one_kind(self) -> TunnelSegment:
+        arc = self.arc_radius_m is not None or self.angle_deg is not None
+        if self.straight_m is not None and arc:
+            key = "arc_radius_m" if self.arc_radius_m is not None else "angle_deg"
+            raise KeyPathError((key,), "a segment is either straight_m or an arc, not both")
+        if self.straight_m is None and not arc:
+            raise KeyPathError((), "give straight_m, or arc_radius_m and angle_deg")
+        if arc:
+            if self.arc_radius_m is None:
+                raise KeyPathError(("arc_radius_m",), "missing required key (an arc needs both)")
+            if self.angle_deg is None:
+                raise KeyPathError(("angle_deg",), "missing required key (an arc needs both)")
+            if self.angle_deg == 0 or abs(self.angle_deg) > 360:
+                raise KeyPathError(
+                    ("angle_deg",),
+                    f"must be non-zero and at most 360 in size, got {show_value(self.angle_deg)}",
+                )
+        return self
+
+    @property
+    def kind(self) -> Literal["straight", "arc"]:
+        """Which of the two forms this segment is."""
+        return "straight" if self.straight_m is not None else "arc"
+
+
+class Tunnel(StrictModel):
+    """A low passage: floor-standing walls and a ceiling along a centreline made of
+    straight and arc segments, starting at `start` and heading along its yaw."""
+
+    start: PlanarPose = Field(
+        default_factory=PlanarPose, description="Entrance centre and heading."
+    )
+    clearance_m: PositiveFloat = Field(description="Floor to ceiling [m].")
+    width_m: PositiveFloat = Field(description="Wall to wall, inside [m].")
+    wall_thickness_m: PositiveFloat = Field(0.05, description="Thickness of walls and ceiling [m].")
+    segments: list[TunnelSegment] = Field(
+        min_length=1, description="Centreline pieces, in order from the entrance."
+    )
+
+    @model_validator(mode="after")
+    def _arcs_wider_than_tunnel(self) -> Tunnel:
+        # A centreline radius under half the width folds the inner wall onto itself.
+        for i, seg in enumerate(self.segments):
+            if seg.arc_radius_m is not None and seg.arc_radius_m <= self.width_m / 2:
+                raise KeyPathError(
+                    ("segments", i, "arc_radius_m"),
+                    f"must be greater than width_m / 2 ({self.width_m / 2:g}), "
+                    f"got {seg.arc_radius_m:g}",
+                )
+        return self
+
+
+class Box(StrictModel):
+    """A fixed box obstacle."""
+
+    pos_m: Vec3 = Field(description="Centre in the world [m].")
+    size_m: PositiveVec3 = Field(description="Full extents along its x, y, z [m].")
+    yaw_deg: float = Field(0.0, description="Rotation about world z [deg].")
+
+
+class Slope(StrictModel):
+    """A ramp rising along +x from `start_x_m`, centred on y = 0."""
+
+    start_x_m: float = Field(description="World x where the ramp starts [m].")
+    length_m: PositiveFloat = Field(description="Horizontal length [m].")
+    width_m: PositiveFloat = Field(description="Extent along y [m].")
+    angle_deg: float = Field(
+        gt=-30, lt=30, description="Incline, positive rises along +x, |angle| < 30 [deg]."
+    )
+
+
+class World(StrictModel):
+    """What the robot drives in."""
+
+    ground: Ground = Field(default_factory=Ground, description="The ground plane.")
+    tunnels: list[Tunnel] = Field(default_factory=list, description="Low passages.")
+    boxes: list[Box] = Field(default_factory=list, description="Box obstacles.")
+    slopes: list[Slope] = Field(default_factory=list, description="Ramps.")
+
+
+# --- robot -------------------------------------------------------------------------
+
+
+class InitialState(StrictModel):
+    """The robot at t = 0."""
+
+    mode: Mode = Field("balance", description="Controller active at t = 0.")
+    pose: Pose = Field(
+        "stand",
+        description="Posture the robot is placed in; default: stand, or the "
+        "mode's own pose for modes crawl and kneel.",
+    )
+    com_height_m: PositiveFloat | None = Field(
+        None,
+        description="CoM height above the wheel axis (Σw), stand/squat only; "
+        "None: the pose's nominal [m].",
+    )
+    torso_height_m: PositiveFloat | None = Field(
+        None,
+        description="Torso height above the ground, crawl only; None: the pose's nominal [m].",
+    )
+    x_m: float = Field(0.0, description="World x of the robot (torso origin) [m].")
+    y_m: float = Field(0.0, description="World y of the robot (torso origin) [m].")
+    yaw_deg: float = Field(0.0, description="Heading from +x, positive counter-clockwise [deg].")
+    pitch_deg: float = Field(
+        0.0, description="Initial torso tilt about +y, positive leans forward [deg]."
+    )
+
+    @model_validator(mode="before")
+    @classmethod
+    def _pose_defaults_to_mode(cls, data: Any) -> Any:
+        if isinstance(data, dict) and "pose" not in data and data.get("mode") in ("crawl", "kneel"):
+            return {**data, "pose": data["mode"]}
+        return data
+
+    @model_validator(mode="after")
+    def _consistent(self) -> InitialState:
+        poses = _POSES_OF_MODE.get(self.mode)
+        if poses is not None and self.pose not in poses:
+            raise KeyPathError(
+                ("pose",),
+                f"mode {self.mode} starts from pose {' or '.join(poses)}, got {self.pose!r}",
+            )
+        if self.com_height_m is not None and self.pose not in ("stand", "squat"):
+            raise KeyPathError(("com_height_m",), "only for pose stand or squat")
+        if self.torso_height_m is not None and self.pose != "crawl":
+            raise KeyPathError(("torso_height_m",), "only for pose crawl")
+        return self
+
+
+class Perturbation(StrictModel):
+    """How the simulated robot differs from the controllers' nominal model."""
+
+    mass_scale: PositiveFloat = Field(1.0, description="Factor on every link mass [-].")
+    com_offset_m: Vec3 = Field((0.0, 0.0, 0.0), description="Torso CoM offset, torso frame [m].")
+    link_length_scale: PositiveFloat = Field(1.0, description="Factor on link lengths [-].")
+    friction_scale: NonNegativeFloat = Field(
+        1.0, description="Factor on the robot's contact friction [-]."
+    )
+    torque_limit_scale: PositiveFloat = Field(
+        1.0, description="Factor on every motor torque limit [-]."
+    )
+
+
+class Robot(StrictModel):
+    """The robot's start state and model errors."""
+
+    initial: InitialState = Field(default_factory=InitialState, description="State at t = 0.")
+    perturbation: Perturbation = Field(
+        default_factory=Perturbation, description="Differences from the nominal model."
+    )
+
+
+# --- sensors -----------------------------------------------------------------------
+
+
+class Sensors(StrictModel):
+    """Sensor imperfections; noises are standard deviations of white Gaussian noise."""
+
+    imu_attitude_noise_rad: NonNegativeFloat = Field(0.0, description="Per axis [rad].")
+    imu_gyro_noise_radps: NonNegativeFloat = Field(0.0, description="Per axis [rad/s].")
+    imu_gyro_bias_radps: Vec3 = Field((0.0, 0.0, 0.0), description="Constant bias [rad/s].")
+    imu_accel_noise_mps2: NonNegativeFloat = Field(0.0, description="Per axis [m/s²].")
+    encoder_noise_rad: NonNegativeFloat = Field(0.0, description="Joint position [rad].")
+    encoder_velocity_noise_radps: NonNegativeFloat = Field(
+        0.0, description="Joint velocity [rad/s]."
+    )
+    latency_ms: int = Field(
+        0, ge=0, le=50, description="Observation delay in 1 ms control cycles [ms]."
+    )
+
+
+# --- operator ----------------------------------------------------------------------
+
+
+class TimelineEntry(StrictModel):
+    """At `t_s`, the operator changes the setpoints given (the others stay as they were)
+    and/or requests a mode transition."""
+
+    t_s: NonNegativeFloat = Field(description="When, from the start [s].")
+    v_mps: float | None = Field(None, description="Forward velocity [m/s].")
+    yaw_rate_radps: float | None = Field(None, description="Yaw rate, + turns left [rad/s].")
+    com_height_m: PositiveFloat | None = Field(
+        None, description="Balance: CoM height above the wheel axis [m]."
+    )
+    torso_height_m: PositiveFloat | None = Field(
+        None, description="Crawl: torso height above the ground [m]."
+    )
+    hip_roll_deg: float | None = Field(None, description="Crawl: hip roll to turn [deg].")
+    ramp_s: NonNegativeFloat = Field(
+        0.0, description="The setpoint changes are ramped linearly over this time [s]."
+    )
+    request: Request | None = Field(None, description="Mode transition requested.")
+
+    @model_validator(mode="after")
+    def _does_something(self) -> TimelineEntry:
+        setpoints = ("v_mps", "yaw_rate_radps", "com_height_m", "torso_height_m", "hip_roll_deg")
+        if self.request is None and all(getattr(self, k) is None for k in setpoints):
+            raise KeyPathError((), f"sets nothing: give request or one of {', '.join(setpoints)}")
+        return self
+
+
+class PathFollowing(StrictModel):
+    """Path following from odometry (crawling): EITHER waypoints OR a tunnel's centreline."""
+
+    waypoints_m: list[Vec2] | None = Field(
+        None, min_length=2, description="World (x, y) points, in order [m]."
+    )
+    follow_tunnel: int | None = Field(
+        None, ge=0, description="Index into world.tunnels whose centreline is followed."
+    )
+    speed_mps: PositiveFloat = Field(description="Speed along the path [m/s].")
+
+    @model_validator(mode="after")
+    def _one_source(self) -> PathFollowing:
+        if (self.waypoints_m is None) == (self.follow_tunnel is None):
+            raise KeyPathError((), "give exactly one of waypoints_m or follow_tunnel")
+        return self
+
+
+class Operator(StrictModel):
+    """What the (scripted) operator commands."""
+
+    timeline: list[TimelineEntry] = Field(
+        default_factory=list, description="Commands, in non-decreasing time order."
+    )
+    path: PathFollowing | None = Field(None, description="Path following; None: no path.")
+
+    @field_validator("timeline")
+    @classmethod
+    def _in_time_order(cls, timeline: list[TimelineEntry]) -> list[TimelineEntry]:
+        for i in range(1, len(timeline)):
+            if timeline[i].t_s < timeline[i - 1].t_s:
+                raise KeyPathError(
+                    (i, "t_s"),
+                    f"entries must be in time order, got {timeline[i].t_s:g} "
+                    f"after {timeline[i - 1].t_s:g}",
+                )
+        return timeline
+
+
+# --- disturbances ------------------------------------------------------------------
+
+
+class Push(StrictModel):
+    """A constant external force on one body for a while."""
+
+    t_s: NonNegativeFloat = Field(description="Start time [s].")
+    body: str = Field("torso", description="Robot body pushed, one of ROBOT_BODIES.")
+    force_n: Vec3 = Field(description="Force, world frame [N].")
+    duration_s: PositiveFloat = Field(description="How long the force lasts [s].")
+    point_m: Vec3 = Field((0.0, 0.0, 0.0), description="Point of application, body frame [m].")
+
+    @field_validator("body")
+    @classmethod
+    def _robot_body(cls, body: str) -> str:
+        if body not in ROBOT_BODIES:
+            raise KeyPathError(
+                (), f"must be a robot body ({', '.join(ROBOT_BODIES)}), got {body!r}"
+            )
+        return body
+
+
+class Disturbances(StrictModel):
+    """External disturbances."""
+
+    pushes: list[Push] = Field(default_factory=list, description="Pushes, in any order.")
+
+
+class Autonomy(StrictModel):
+    """Whether the supervisor switches modes from perception on its own."""
+
+    enabled: bool = Field(False, description="The supervisor switches modes by itself.")
+
+
+# --- expectations ------------------------------------------------------------------
+
+
+def _scalar(value: Any) -> Any:
+    # Keeps a wrong type from being reported once per member of the union below.
+    if value is not None and not isinstance(value, bool | int | float | str):
+        raise KeyPathError(
+            (), f"must be true, false, a number or a string, got {show_value(value)}"
+        )
+    return value
+
+
+class Expectation(StrictModel):
+    """A bound on one metric of the run; `success` is every expectation holding."""
+
+    metric: str = Field(min_length=1, description="Key in metrics.json.")
+    name: str = Field(description="Label in reports; defaults to `metric`.")
+    min: float | None = Field(None, description="Lower bound, inclusive [metric's unit].")
+    max: float | None = Field(None, description="Upper bound, inclusive [metric's unit].")
+    equals: Annotated[bool | float | str | None, BeforeValidator(_scalar)] = Field(
+        None, description="Exact value [metric's unit]."
+    )
+
+    @model_validator(mode="before")
+    @classmethod
+    def _name_defaults_to_metric(cls, data: Any) -> Any:
+        if isinstance(data, dict) and "name" not in data and "metric" in data:
+            return {**data, "name": data["metric"]}
+        return data
+
+    @model_validator(mode="after")
+    def _has_bound(self) -> Expectation:
+        if self.min is None and self.max is None and self.equals is None:
+            raise KeyPathError((), "give at least one of min, max or equals")
+        if self.equals is not None and (self.min is not None or self.max is not None):
+            raise KeyPathError(("equals",), "cannot be combined with min or max")
+        if self.min is not None and self.max is not None and self.min > self.max:
+            raise KeyPathError(("max",), f"must be at least min ({self.min:g}), got {self.max:g}")
+        return self
+
+    @property
+    def bound(self) -> str:
+        """The bound as text for reports, e.g. '<= 0.05', '== false', '0 .. 1'."""
+        if self.equals is not None:
+            return f"== {show_value(self.equals)}"
+        if self.min is not None and self.max is not None:
+            return f"{self.min:g} .. {self.max:g}"
+        return f">= {self.min:g}" if self.min is not None else f"<= {self.max:g}"
+
+    def check(self, value: Any) -> bool:
+        """Whether a metric's value meets the bound. A missing (None) or NaN value, or
+        one of the wrong kind (a number for a boolean bound), never does."""
+        if value is None:
+            return False
+        if isinstance(self.equals, bool):
+            return isinstance(value, bool | np.bool_) and bool(value) == self.equals
+        if isinstance(self.equals, str):
+            return value == self.equals
+        if isinstance(value, bool) or not isinstance(value, numbers.Real):
+            return False
+        value = float(value)
+        if self.equals is not None:
+            return value == self.equals
+        # Written as "value >= bound" so that NaN fails.
+        return (self.min is None or value >= self.min) and (self.max is None or value <= self.max)
+
+
+# --- scenario ----------------------------------------------------------------------
+
+
+class Scenario(StrictModel):
+    """A whole scenario. `name` and `source` are set by the loader from the file, they
+    are not YAML keys."""
+
+    name: str = Field("unnamed", description="The file's stem (not a YAML key).")
+    source: str = Field("", description="Path the scenario was read from (not a YAML key).")
+    description: str = Field(description="One line saying what it tests.")
+    duration_s: PositiveFloat = Field(description="Simulated time [s].")
+    seed: int = Field(0, ge=0, description="Seed of every random draw (sensor noise).")
+    world: World = Field(default_factory=World, description="Ground and obstacles.")
+    robot: Robot = Field(default_factory=Robot, description="Start state and model errors.")
+    sensors: Sensors = Field(default_factory=Sensors, description="Noise, bias and latency.")
+    operator: Operator = Field(default_factory=Operator, description="Scripted commands.")
+    disturbances: Disturbances = Field(default_factory=Disturbances, description="External pushes.")
+    autonomy: Autonomy = Field(default_factory=Autonomy, description="Self-switching modes.")
+    expectations: list[Expectation] = Field(
+        default_factory=list, description="Bounds on metrics that make `success`."
+    )
+
+    @field_validator("description")
+    @classmethod
+    def _one_line(cls, description: str) -> str:
+        description = description.strip()
+        if not description:
+            raise KeyPathError((), "must not be empty")
+        if "\n" in description:
+            raise KeyPathError((), "must be one line")
+        return description
+
+    @model_validator(mode="after")
+    def _within_scenario(self) -> Scenario:
+        for i, entry in enumerate(self.operator.timeline):
+            if entry.t_s > self.duration_s:
+                raise KeyPathError(
+                    ("operator", "timeline", i, "t_s"),
+                    f"must be at most duration_s ({self.duration_s:g}), got {entry.t_s:g}",
+                )
+        for i, push in enumerate(self.disturbances.pushes):
+            if push.t_s > self.duration_s:
+                raise KeyPathError(
+                    ("disturbances", "pushes", i, "t_s"),
+                    f"must be at most duration_s ({self.duration_s:g}), got {push.t_s:g}",
+                )
+        path = self.operator.path
+        n_tunnels = len(self.world.tunnels)
+        if path is not None and path.follow_tunnel is not None and path.follow_tunnel >= n_tunnels:
+            raise KeyPathError(
+                ("operator", "path", "follow_tunnel"),
+                f"no tunnel {path.follow_tunnel} (world.tunnels has {n_tunnels})",
+            )
+        return self

@@ -1,0 +1,251 @@
+"""MuJoCo backend: the robot in its world, stepped at 1 kHz, seen through its sensors.
+
+`Simulation` is the only place that touches `mujoco.MjData`. Controllers get an
+`Observation` (with the scenario's sensor noise, bias and latency) and give back a
+`Command` that the simulated motor drivers turn into torques. Ground truth is exposed
+for evaluation only.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import mujoco
+import numpy as np
+
+from wheelleg.control.types import Command, Observation
+from wheelleg.robot.joints import ACTUATED, N_ACTUATED
+from wheelleg.robot.mjcf import IMU_ACCEL, IMU_GYRO, IMU_QUAT, robot_spec
+from wheelleg.robot.params import DEFAULT, RobotParams
+from wheelleg.robot.tree import IMU_SITE, build_tree
+from wheelleg.scenarios.schema import Scenario, Sensors
+from wheelleg.sim.drives import Drives
+from wheelleg.sim.world import build_world, tunnel_body_name
+
+# Contact-sensor groups evaluated by MuJoCo itself every step (cheap, in C).
+BODY = "body"
+"""Robot geoms that should touch nothing: torso, head, limbs."""
+KNEE = "knee"
+"""Knee pads: allowed only while kneeling."""
+FLOOR_HIT = "floor_hit"
+"""Torso, head or a limb (not a wheel or pad) on the floor: a fall."""
+TUNNEL = "tunnel"
+"""Anything of the robot on a tunnel (walls or ceiling)."""
+
+
+def true_params(scenario: Scenario, nominal: RobotParams = DEFAULT) -> RobotParams:
+    """The simulated robot: the nominal one with the scenario's perturbation."""
+    p = scenario.robot.perturbation
+    g = nominal.geometry
+    s = p.link_length_scale
+    geometry = replace(g, thigh=g.thigh * s, calf=g.calf * s, upper_arm=g.upper_arm * s,
+                       forearm=g.forearm * s)
+    m = nominal.masses
+    masses = replace(m, **{f: getattr(m, f) * p.mass_scale for f in (
+        "body_kg", "wheel_kg", "wheel_axle_inertia_kgm2", "hip_kg", "thigh_kg", "calf_kg",
+        "shoulder_kg", "upper_arm_kg", "forearm_kg", "wrist_wheel_kg")})
+    c = nominal.contact
+    f = p.friction_scale
+    contact = replace(c, **{k: (getattr(c, k)[0] * f, *getattr(c, k)[1:]) for k in (
+        "wheel_friction", "pad_friction", "body_friction")})
+    return replace(nominal, geometry=geometry, masses=masses, contact=contact)
+
+
+class SensorModel:
+    """Noise, bias and latency on the raw sensor vector."""
+
+    def __init__(self, cfg: Sensors, n: int, rng: np.random.Generator) -> None:
+        self.cfg = cfg
+        self.rng = rng
+        self.latency = cfg.latency_ms
+        self._ring = np.zeros((self.latency + 1, n))
+        self._k = 0
+        self.noisy = any((cfg.imu_attitude_noise_rad, cfg.imu_gyro_noise_radps,
+                          cfg.imu_accel_noise_mps2, cfg.encoder_noise_rad,
+                          cfg.encoder_velocity_noise_radps, any(cfg.imu_gyro_bias_radps)))
+
+    def push(self, raw: np.ndarray) -> np.ndarray:
+        """Store this cycle's reading; return the one the controller sees now."""
+        if self.latency == 0:
+            return raw
+        self._ring[self._k % (self.latency + 1)] = raw
+        self._k += 1
+        # Until the pipe fills, the oldest reading is the first one.
+        return self._ring[max(self._k - 1 - self.latency, 0) % (self.latency + 1)]
+
+
+class Simulation:
+    """The scenario's world with the (perturbed) robot in it."""
+
+    def __init__(self, scenario: Scenario, seed: int | None = None,
+                 nominal: RobotParams = DEFAULT) -> None:
+        self.scenario = scenario
+        self.params = true_params(scenario, nominal)
+        self.rng = np.random.default_rng(scenario.seed if seed is None else seed)
+        tree = build_tree(self.params)
+        spec = robot_spec(self.params, tree)
+        torso = spec.body("torso")
+        torso.ipos = np.asarray(torso.ipos) + np.asarray(scenario.robot.perturbation.com_offset_m)
+        build_world(spec, scenario.world)
+        self.contact_groups = _add_contact_sensors(spec, tree, len(scenario.world.tunnels))
+        self.model = spec.compile()
+        self.data = mujoco.MjData(self.model)
+        m = self.model
+        self.dt = m.opt.timestep
+        self.drives = Drives(self.params, scenario.robot.perturbation.torque_limit_scale)
+        # Sensor layout.
+        adr = {mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_SENSOR, i): m.sensor_adr[i]
+               for i in range(m.nsensor)}
+        self.n_obs_sensors = adr[f"{self.params.sides[-1]}_ankle_torque"] + 3
+        self._quat = slice(adr[IMU_QUAT], adr[IMU_QUAT] + 4)
+        self._gyro = slice(adr[IMU_GYRO], adr[IMU_GYRO] + 3)
+        self._acc = slice(adr[IMU_ACCEL], adr[IMU_ACCEL] + 3)
+        q0 = adr[f"{ACTUATED[0]}_pos"]
+        self._q = slice(q0, q0 + N_ACTUATED)
+        v0 = adr[f"{ACTUATED[0]}_vel"]
+        self._dq = slice(v0, v0 + N_ACTUATED)
+        f0 = adr[f"{self.params.sides[0]}_ankle_force"]
+        self._ft = slice(f0, f0 + 12)
+        self.sensor_slice = {"imu_quat": self._quat, "q": self._q, "dq": self._dq}
+        """Slices of `MjData.sensordata` (encoders are the drives' own, undelayed)."""
+        self.contact_slices = {
+            g: np.array([adr[n] for n in names], dtype=int)
+            for g, names in self.contact_groups.items()
+        }
+        self.sensors = SensorModel(scenario.sensors, self.n_obs_sensors, self.rng)
+        self._bias = np.asarray(scenario.sensors.imu_gyro_bias_radps, dtype=float)
+        # Joint addresses of the actuated joints (drives read their own encoders).
+        jid = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, n) for n in ACTUATED]
+        self.qadr = m.jnt_qposadr[jid]
+        self.dofadr = m.jnt_dofadr[jid]
+        self.imu_site = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, IMU_SITE)
+        self._pushes = sorted(scenario.disturbances.pushes, key=lambda p: p.t_s)
+        self._push_bodies = {p.body: mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, p.body)
+                             for p in self._pushes}
+        self.tau = np.zeros(N_ACTUATED)
+
+    # -- set-up ---------------------------------------------------------------------
+
+    def place(self, q_act: np.ndarray, torso_pitch_rad: float, x_m: float = 0.0,
+              y_m: float = 0.0, yaw_rad: float = 0.0) -> None:
+        """Put the robot at rest in joint posture `q_act` [rad] with its torso pitched
+        `torso_pitch_rad` [rad], lowered until its lowest wheel or pad touches z = 0."""
+        m, d = self.model, self.data
+        mujoco.mj_resetData(m, d)
+        d.qpos[self.qadr] = q_act
+        cy, sy = np.cos(yaw_rad / 2), np.sin(yaw_rad / 2)
+        cp, sp = np.cos(torso_pitch_rad / 2), np.sin(torso_pitch_rad / 2)
+        quat = np.zeros(4)
+        mujoco.mju_mulQuat(quat, np.array([cy, 0, 0, sy]), np.array([cp, 0, sp, 0]))
+        d.qpos[3:7] = quat
+        d.qpos[:3] = (x_m, y_m, 0.0)
+        mujoco.mj_kinematics(m, d)
+        low = np.inf
+        for g in range(m.ngeom):
+            if m.geom_bodyid[g] == 0:
+                continue
+            centre_z = d.geom_xpos[g, 2]
+            kind = m.geom_type[g]
+            if kind == mujoco.mjtGeom.mjGEOM_CYLINDER:
+                # Wheel with a horizontal axle: its rim is radius below the centre.
+                axis = d.geom_xmat[g].reshape(3, 3)[:, 2]
+                r, half = m.geom_size[g, 0], m.geom_size[g, 1]
+                bottom = centre_z - r * np.sqrt(max(0.0, 1 - axis[2] ** 2)) - half * abs(axis[2])
+            elif kind == mujoco.mjtGeom.mjGEOM_SPHERE:
+                bottom = centre_z - m.geom_size[g, 0]
+            else:
+                continue
+            low = min(low, bottom)
+        d.qpos[2] = -low
+        mujoco.mj_forward(m, d)
+
+    # -- the loop -------------------------------------------------------------------
+
+    @property
+    def time_s(self) -> float:
+        return self.data.time
+
+    def observe(self) -> Observation:
+        """What the controller sees this cycle (noisy, biased, delayed)."""
+        raw = self.sensors.push(self.data.sensordata[: self.n_obs_sensors])
+        cfg = self.scenario.sensors
+        quat, gyro, acc = raw[self._quat], raw[self._gyro], raw[self._acc]
+        q, dq = raw[self._q], raw[self._dq]
+        if self.sensors.noisy:
+            rng = self.rng
+            small = 0.5 * cfg.imu_attitude_noise_rad * rng.standard_normal(3)
+            noisy_quat = np.empty(4)
+            mujoco.mju_mulQuat(noisy_quat, quat, np.array([1.0, *small]))
+            quat = noisy_quat / np.linalg.norm(noisy_quat)
+            gyro = gyro + self._bias + cfg.imu_gyro_noise_radps * rng.standard_normal(3)
+            acc = acc + cfg.imu_accel_noise_mps2 * rng.standard_normal(3)
+            q = q + cfg.encoder_noise_rad * rng.standard_normal(N_ACTUATED)
+            dq = dq + cfg.encoder_velocity_noise_radps * rng.standard_normal(N_ACTUATED)
+        ft = raw[self._ft].reshape(2, 2, 3)
+        return Observation(time_s=self.data.time, imu_quat=quat, imu_gyro_radps=gyro,
+                           imu_accel_mps2=acc, q=q, dq=dq, ankle_force_n=ft[:, 0],
+                           ankle_torque_nm=ft[:, 1])
+
+    def apply(self, cmd: Command) -> None:
+        """Send a command to the drives; they act on their own (undelayed) encoders."""
+        sd = self.data.sensordata
+        self.tau = self.drives.torques(cmd, sd[self._q], sd[self._dq])
+        self.data.ctrl[:] = self.tau
+
+    def step(self) -> None:
+        """Advance one control period, applying any push due now.
+
+        The step is split so that, on return, positions, velocities and sensors are
+        those of the new time: the next observation is current, not a cycle old.
+        """
+        m, d = self.model, self.data
+        if self._pushes:
+            self._apply_pushes()
+        mujoco.mj_step2(m, d)
+        mujoco.mj_step1(m, d)
+
+    def _apply_pushes(self) -> None:
+        d = self.data
+        d.xfrc_applied[:] = 0.0
+        t = d.time
+        for p in self._pushes:
+            if p.t_s <= t < p.t_s + p.duration_s:
+                b = self._push_bodies[p.body]
+                R = d.xmat[b].reshape(3, 3)
+                point = d.xpos[b] + R @ np.asarray(p.point_m)
+                force = np.asarray(p.force_n, dtype=float)
+                d.xfrc_applied[b, :3] += force
+                d.xfrc_applied[b, 3:] += np.cross(point - d.xipos[b], force)
+
+    # -- ground truth (evaluation only) ---------------------------------------------
+
+    def contact_counts(self, group: str) -> np.ndarray:
+        """Contacts found this step by each sensor of a contact group."""
+        return self.data.sensordata[self.contact_slices[group]]
+
+
+def _add_contact_sensors(spec: mujoco.MjSpec, tree, n_tunnels: int) -> dict[str, list[str]]:
+    """Contact sensors for evaluation; returns their names by group."""
+    geom, body = mujoco.mjtObj.mjOBJ_GEOM, mujoco.mjtObj.mjOBJ_XBODY
+    groups: dict[str, list[str]] = {BODY: [], KNEE: [], FLOOR_HIT: [], TUNNEL: []}
+
+    def add(group: str, name: str, objtype, obj: str, reftype=None, ref: str | None = None):
+        kw = {} if ref is None else {"reftype": reftype, "refname": ref}
+        s = spec.add_sensor(name=name, type=mujoco.mjtSensor.mjSENS_CONTACT, objtype=objtype,
+                            objname=obj, **kw)
+        s.intprm[0], s.intprm[1], s.intprm[2] = 1, 0, 1  # data="found", no reduction, num=1
+        groups[group].append(name)
+
+    for b in tree.bodies:
+        for shape in b.shapes:
+            if shape.role == "body":
+                add(BODY, f"contact_{shape.name}", geom, shape.name)
+                add(FLOOR_HIT, f"floor_hit_{shape.name}", geom, shape.name, geom, "floor")
+            elif shape.role == "knee":
+                add(KNEE, f"contact_{shape.name}", geom, shape.name)
+    for k in range(n_tunnels):
+        add(TUNNEL, f"contact_{tunnel_body_name(k)}", body, tree.bodies[0].name,
+            mujoco.mjtObj.mjOBJ_BODY, tunnel_body_name(k))
+    return groups
+
+

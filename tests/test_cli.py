@@ -1,0 +1,153 @@
+"""The command line: bad input is one line and exit 2; a run writes the whole folder."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from wheelleg.cli import main
+from wheelleg.eval.telemetry import read_telemetry
+
+VALID = """\
+description: a short passive run
+duration_s: 0.2
+robot:
+  initial: {mode: passive, pose: stand}
+expectations:
+  - {metric: fell, equals: false}
+"""
+
+BAD = {
+    "unknown_key.yaml": (VALID + "colour: red\n", "colour: unknown key"),
+    "wrong_type.yaml": (VALID.replace("0.2", "soon"), "duration_s:"),
+    "zero_duration.yaml": (VALID.replace("0.2", "0"), "duration_s:"),
+    "negative_clearance.yaml": (VALID + "world:\n  tunnels:\n    - {clearance_m: -0.5, "
+                                "width_m: 0.8, segments: [{straight_m: 1.0}]}\n",
+                                "world.tunnels[0].clearance_m:"),
+    "negative_friction.yaml": (VALID + "world: {ground: {friction: -0.1}}\n",
+                               "world.ground.friction:"),
+    "malformed.yaml": ("description: [unclosed\nduration_s: 1\n", "malformed YAML"),
+}
+
+
+def _run_cli(args: list[str], capsys) -> tuple[int, str, str]:
+    code = main(args)
+    out = capsys.readouterr()
+    return code, out.out, out.err
+
+
+@pytest.mark.parametrize("name", sorted(BAD))
+def test_bad_scenario_file_is_one_line_and_exit_2(tmp_path, capsys, name):
+    text, expected = BAD[name]
+    path = tmp_path / name
+    path.write_text(text)
+    out = tmp_path / "run"
+    code, _, err = _run_cli(["run", str(path), "--out", str(out)], capsys)
+    assert code == 2
+    lines = err.strip().splitlines()
+    assert len(lines) == 1
+    assert str(path) in lines[0] and expected in lines[0]
+    assert not out.exists()
+
+
+def test_missing_file_and_unknown_name(tmp_path, capsys):
+    code, _, err = _run_cli(["run", str(tmp_path / "nope.yaml")], capsys)
+    assert code == 2 and "nope.yaml" in err and "not found" in err
+    code, _, err = _run_cli(["run", "no_such_scenario"], capsys)
+    assert code == 2 and "unknown scenario" in err and "passive_fall" in err
+
+
+def test_unreachable_start_is_refused_before_any_run_folder(tmp_path, capsys):
+    path = tmp_path / "low.yaml"
+    path.write_text("description: too low\nduration_s: 1\n"
+                    "robot: {initial: {mode: hold, pose: crawl, torso_height_m: 0.05}}\n")
+    out = tmp_path / "run"
+    code, _, err = _run_cli(["run", str(path), "--out", str(out)], capsys)
+    assert code == 2
+    assert "robot.initial.torso_height_m" in err and len(err.strip().splitlines()) == 1
+    assert not out.exists()
+
+
+def test_no_traceback_from_the_console_script(tmp_path):
+    path = tmp_path / "bad.yaml"
+    path.write_text("description: x\nduration_s: 1\nrobot: {initial: {mode: flying}}\n")
+    proc = subprocess.run([sys.executable, "-m", "wheelleg.cli", "run", str(path)],
+                          capture_output=True, text=True)
+    assert proc.returncode == 2
+    assert "Traceback" not in proc.stderr
+    assert "robot.initial.mode" in proc.stderr
+
+
+def test_run_folder_has_every_artifact(tmp_path, capsys):
+    path = tmp_path / "short.yaml"
+    path.write_text(VALID)
+    out = tmp_path / "run"
+    code, _, _ = _run_cli(["run", str(path), "--out", str(out), "--seed", "3"], capsys)
+    metrics = json.loads((out / "metrics.json").read_text())
+    for key in ("scenario", "seed", "completed", "success", "fell", "sim_time_s", "wall_time_s",
+                "realtime_factor", "control_cycle_us", "body_contacts", "modes", "expectations"):
+        assert key in metrics
+    assert metrics["seed"] == 3 and metrics["completed"] is True
+    assert set(metrics["control_cycle_us"]) == {"p50", "p99", "max"}
+    assert metrics["sim_time_s"] == pytest.approx(0.2)
+    assert code == (0 if metrics["success"] else 1)
+    tel = read_telemetry(out / "telemetry.parquet")
+    assert len(tel["time_s"]) == 200
+    assert np.all(np.diff(tel["time_s"]) > 0)
+    assert (out / "events.jsonl").exists()
+    assert sorted(p.name for p in (out / "plots").glob("*.png"))
+
+
+def test_sigterm_leaves_readable_telemetry_and_incomplete_metrics(tmp_path):
+    path = tmp_path / "long.yaml"
+    path.write_text(VALID.replace("0.2", "60"))
+    out = tmp_path / "run"
+    env = {**os.environ, "PYTHONUNBUFFERED": "1"}
+    proc = subprocess.Popen([sys.executable, "-m", "wheelleg.cli", "run", str(path),
+                             "--out", str(out)], env=env, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 60
+    while not list((out / "telemetry.parquet").glob("part-*.parquet")):
+        assert time.monotonic() < deadline and proc.poll() is None
+        time.sleep(0.1)
+    proc.send_signal(signal.SIGTERM)
+    proc.communicate(timeout=60)
+    assert proc.returncode == 1
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics["completed"] is False and metrics["success"] is False
+    tel = read_telemetry(out / "telemetry.parquet")
+    assert 1000 <= len(tel["time_s"]) < 60000
+    assert metrics["sim_time_s"] == pytest.approx(tel["time_s"][-1], abs=2e-3)
+    events = [json.loads(line) for line in (out / "events.jsonl").read_text().splitlines()]
+    assert any("SIGTERM" in e["message"] for e in events)
+
+
+def test_model_export_round_trips(tmp_path, capsys):
+    import mujoco
+    import pinocchio as pin
+
+    mjcf, urdf = tmp_path / "bhr_w.xml", tmp_path / "bhr_w.urdf"
+    assert main(["model", "export", "--format", "mjcf", str(mjcf)]) == 0
+    assert main(["model", "export", "--format", "urdf", str(urdf)]) == 0
+    m = mujoco.MjModel.from_xml_path(str(mjcf))
+    assert m.body_mass.sum() == pytest.approx(55.0) and m.nu == 14
+    model = pin.buildModelFromUrdf(str(urdf), pin.JointModelFreeFlyer())
+    assert pin.computeTotalMass(model) == pytest.approx(55.0)
+    capsys.readouterr()
+
+
+def test_list_shows_builtins(capsys):
+    assert main(["list"]) == 0
+    names = [line.split()[0] for line in capsys.readouterr().out.splitlines()]
+    assert {"passive_fall", "crawl_rest"} <= set(names)
+    for name in names:
+        builtin = Path(__file__).parents[1] / "src/wheelleg/scenarios/builtin"
+        assert (builtin / f"{name}.yaml").exists()

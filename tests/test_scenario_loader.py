@@ -1,0 +1,676 @@
+"""The scenario loader: every bad input is one line naming the file, the key path and
+the problem; valid files load with their values and the defaults filled in."""
+
+from __future__ import annotations
+
+import math
+import re
+from pathlib import Path
+from typing import Any, get_args
+
+import numpy as np
+import pytest
+import yaml
+from pydantic import BaseModel
+
+from wheelleg.scenarios import (
+    Expectation,
+    Scenario,
+    ScenarioError,
+    builtin_descriptions,
+    builtin_names,
+    load_scenario,
+)
+from wheelleg.scenarios.schema import ROBOT_BODIES
+
+DOCS = Path(__file__).resolve().parents[1] / "docs" / "scenarios.md"
+
+MINIMAL = {"description": "minimal", "duration_s": 5.0}
+TUNNEL = {"clearance_m": 0.6, "width_m": 0.8, "segments": [{"straight_m": 2.0}]}
+
+FULL = """\
+description: "every key"
+duration_s: 12.5
+seed: 3
+world:
+  ground: {friction: 0.8}
+  tunnels:
+    - start: {x_m: 1.0, y_m: -0.5, yaw_deg: 10.0}
+      clearance_m: 0.6
+      width_m: 0.8
+      wall_thickness_m: 0.1
+      segments:
+        - {straight_m: 2.0}
+        - {arc_radius_m: 2.5, angle_deg: -90.0}
+  boxes:
+    - {pos_m: [3.0, 0.0, 0.1], size_m: [0.2, 1.0, 0.2], yaw_deg: 15.0}
+  slopes:
+    - {start_x_m: 3.0, length_m: 2.0, width_m: 3.0, angle_deg: -5.0}
+robot:
+  initial:
+    mode: balance
+    pose: squat
+    com_height_m: 0.5
+    x_m: 0.1
+    y_m: 0.2
+    yaw_deg: 45.0
+    pitch_deg: 1.5
+  perturbation:
+    mass_scale: 1.1
+    com_offset_m: [0.01, 0.02, 0.03]
+    link_length_scale: 0.95
+    friction_scale: 0.0
+    torque_limit_scale: 0.8
+sensors:
+  imu_attitude_noise_rad: 0.001
+  imu_gyro_noise_radps: 0.002
+  imu_gyro_bias_radps: [0.1, 0.2, 0.3]
+  imu_accel_noise_mps2: 0.003
+  encoder_noise_rad: 1.0e-4
+  encoder_velocity_noise_radps: 0.005
+  latency_ms: 50
+operator:
+  timeline:
+    - {t_s: 0.5, v_mps: 1.0, yaw_rate_radps: 0.1, com_height_m: 0.72, ramp_s: 0.5}
+    - {t_s: 0.5, torso_height_m: 0.35, hip_roll_deg: -3.0, request: kneel_to_crawl}
+  path:
+    waypoints_m: [[0, 0], [2, 0], [2, 1.5]]
+    speed_mps: 0.3
+disturbances:
+  pushes:
+    - {t_s: 2.0, body: left_forearm, force_n: [80.0, 0.0, -1.0], duration_s: 0.1,
+       point_m: [0.0, 0.0, 0.25]}
+autonomy:
+  enabled: true
+expectations:
+  - {metric: fell, equals: false}
+  - {metric: v_rmse_mps, max: 0.05, name: "speed tracking"}
+  - {metric: support_margin_min_m, min: 0.0}
+"""
+
+
+def write(tmp_path: Path, text: str, filename: str = "x.yaml") -> Path:
+    path = tmp_path / filename
+    path.write_text(text, encoding="utf-8")
+    return path
+
+
+def error_of(name_or_path: str | Path) -> str:
+    """The message of the ScenarioError that loading raises, checked to be one line."""
+    with pytest.raises(ScenarioError) as info:
+        load_scenario(str(name_or_path))
+    message = str(info.value)
+    assert "\n" not in message and "Traceback" not in message
+    return message
+
+
+def error_for(tmp_path: Path, data: dict[str, Any]) -> str:
+    """The message for a scenario made of MINIMAL with `data`'s top-level keys on top."""
+    path = write(tmp_path, yaml.safe_dump({**MINIMAL, **data}))
+    return error_of(path).removeprefix(f"{path}: ")
+
+
+# --- files and YAML ------------------------------------------------------------------
+
+
+def test_missing_file(tmp_path: Path) -> None:
+    path = tmp_path / "missing.yaml"
+    assert error_of(path) == f"{path}: file not found"
+
+
+def test_malformed_yaml_names_line_and_column(tmp_path: Path) -> None:
+    path = write(tmp_path, "description: x\nduration_s: 1\n  world: 3\n", "bad.yaml")
+    assert error_of(path) == (
+        f"{path}: line 3, column 8: malformed YAML (mapping values are not allowed here)"
+    )
+
+
+def test_duplicate_key_is_malformed(tmp_path: Path) -> None:
+    path = write(tmp_path, "description: x\nduration_s: 1\nduration_s: 2\n")
+    assert (
+        error_of(path) == f"{path}: line 3, column 1: malformed YAML (duplicate key 'duration_s')"
+    )
+
+
+@pytest.mark.parametrize("text", ["", "\n# only a comment\n"], ids=["empty", "comment-only"])
+def test_empty_file(tmp_path: Path, text: str) -> None:
+    path = write(tmp_path, text)
+    assert error_of(path) == f"{path}: file is empty (a scenario needs description and duration_s)"
+
+
+@pytest.mark.parametrize(("text", "kind"), [("- a\n- b\n", "list"), ("hello\n", "str")])
+def test_top_level_not_a_mapping(tmp_path: Path, text: str, kind: str) -> None:
+    path = write(tmp_path, text)
+    assert error_of(path) == f"{path}: the top level must be a mapping of keys, got {kind}"
+
+
+def test_unknown_scenario_name_lists_builtins() -> None:
+    assert error_of("nope") == f"nope: unknown scenario (built-ins: {', '.join(builtin_names())})"
+    assert {"crawl_rest", "passive_fall"} <= set(builtin_names())
+
+
+def test_name_and_source_are_not_yaml_keys(tmp_path: Path) -> None:
+    assert error_for(tmp_path, {"name": "other"}) == (
+        "name: unknown key (it is set from the file name)"
+    )
+
+
+# --- keys, types and ranges ------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("data", "expected"),
+    [
+        pytest.param(
+            {"durration_s": 1.0},
+            "durration_s: unknown key (did you mean 'duration_s'?)",
+            id="unknown-top-level-key",
+        ),
+        pytest.param({"world": {"foo": 1}}, "world.foo: unknown key", id="unknown-nested-key"),
+        pytest.param(
+            {"world": {"tunnels": [{**TUNNEL, "clearence_m": 0.5}]}},
+            "world.tunnels[0].clearence_m: unknown key (did you mean 'clearance_m'?)",
+            id="unknown-key-in-list-entry",
+        ),
+        pytest.param(
+            {"duration_s": "abc"},
+            "duration_s: input should be a valid number, got 'abc'",
+            id="wrong-type-number",
+        ),
+        pytest.param(
+            {"seed": 1.5}, "seed: input should be an integer, got 1.5", id="wrong-type-integer"
+        ),
+        pytest.param(
+            {"world": {"tunnels": 5}},
+            "world.tunnels: input should be a list, got 5",
+            id="wrong-type-list",
+        ),
+        pytest.param(
+            {"robot": [1, 2]}, "robot: input should be a mapping, got [1, 2]", id="wrong-type-map"
+        ),
+        pytest.param(
+            {"autonomy": {"enabled": "maybe"}},
+            "autonomy.enabled: input should be true or false, got 'maybe'",
+            id="wrong-type-bool",
+        ),
+        pytest.param(
+            {"world": {"tunnels": [{**TUNNEL, "clearance_m": -0.1}]}},
+            "world.tunnels[0].clearance_m: must be greater than 0, got -0.1",
+            id="negative-clearance",
+        ),
+        pytest.param(
+            {"world": {"ground": {"friction": -0.5}}},
+            "world.ground.friction: must be at least 0, got -0.5",
+            id="friction-below-0",
+        ),
+        pytest.param(
+            {"duration_s": 0}, "duration_s: must be greater than 0, got 0", id="duration-0"
+        ),
+        pytest.param(
+            {"duration_s": math.inf}, "duration_s: must be a finite number, got inf", id="inf"
+        ),
+        pytest.param(
+            {"sensors": {"latency_ms": -1}},
+            "sensors.latency_ms: must be at least 0, got -1",
+            id="negative-latency",
+        ),
+        pytest.param(
+            {"sensors": {"latency_ms": 51}},
+            "sensors.latency_ms: must be at most 50, got 51",
+            id="latency-above-50",
+        ),
+        pytest.param(
+            {"world": {"slopes": [{"start_x_m": 0, "length_m": 1, "width_m": 1, "angle_deg": 30}]}},
+            "world.slopes[0].angle_deg: must be less than 30, got 30",
+            id="slope-too-steep",
+        ),
+        pytest.param(
+            {"world": {"boxes": [{"pos_m": [1, 2], "size_m": [1, 1, 1]}]}},
+            "world.boxes[0].pos_m: must be a list of 3 numbers, got [1, 2]",
+            id="vector-length",
+        ),
+        pytest.param(
+            {"world": {"boxes": [{"pos_m": [1, 2, 3], "size_m": [1, 0, 1]}]}},
+            "world.boxes[0].size_m[1]: must be greater than 0, got 0",
+            id="vector-element",
+        ),
+        pytest.param(
+            {"robot": {"initial": {"mode": "fly"}}},
+            "robot.initial.mode: must be one of 'passive', 'hold', 'balance', 'crawl' or 'kneel', "
+            "got 'fly'",
+            id="unknown-mode",
+        ),
+    ],
+)
+def test_bad_value(tmp_path: Path, data: dict[str, Any], expected: str) -> None:
+    assert error_for(tmp_path, data) == expected
+
+
+def test_missing_required_key(tmp_path: Path) -> None:
+    path = write(tmp_path, "description: no duration\n")
+    assert error_of(path) == f"{path}: duration_s: missing required key"
+
+
+def test_missing_nested_required_key(tmp_path: Path) -> None:
+    tunnel = {"width_m": 0.8, "segments": [{"straight_m": 1.0}]}
+    assert error_for(tmp_path, {"world": {"tunnels": [tunnel]}}) == (
+        "world.tunnels[0].clearance_m: missing required key"
+    )
+
+
+def test_several_problems_name_the_first_and_count_the_rest(tmp_path: Path) -> None:
+    assert error_for(tmp_path, {"duration_s": -1, "seed": -1}) == (
+        "duration_s: must be greater than 0, got -1 (and 1 more problem)"
+    )
+
+
+# --- rules across keys -----------------------------------------------------------------
+
+
+def test_tunnel_needs_a_segment(tmp_path: Path) -> None:
+    assert error_for(tmp_path, {"world": {"tunnels": [{**TUNNEL, "segments": []}]}}) == (
+        "world.tunnels[0].segments: must have at least 1 item, got 0"
+    )
+
+
+def test_segment_is_straight_or_arc_not_both(tmp_path: Path) -> None:
+    segment = {"straight_m": 1.0, "arc_radius_m": 2.0, "angle_deg": 90}
+    assert error_for(tmp_path, {"world": {"tunnels": [{**TUNNEL, "segments": [segment]}]}}) == (
+        "world.tunnels[0].segments[0].arc_radius_m: a segment is either straight_m or an arc, "
+        "not both"
+    )
+
+
+def test_arc_needs_its_angle(tmp_path: Path) -> None:
+    segments = [{"straight_m": 1.0}, {"arc_radius_m": 2.0}]
+    assert error_for(tmp_path, {"world": {"tunnels": [{**TUNNEL, "segments": segments}]}}) == (
+        "world.tunnels[0].segments[1].angle_deg: missing required key (an arc needs both)"
+    )
+
+
+@pytest.mark.parametrize("angle", [0.0, 361.0, -400.0])
+def test_arc_angle_range(tmp_path: Path, angle: float) -> None:
+    segments = [{"arc_radius_m": 2.0, "angle_deg": angle}]
+    assert error_for(tmp_path, {"world": {"tunnels": [{**TUNNEL, "segments": segments}]}}) == (
+        f"world.tunnels[0].segments[0].angle_deg: must be non-zero and at most 360 in size, "
+        f"got {angle!r}"
+    )
+
+
+def test_arc_radius_exceeds_half_the_width(tmp_path: Path) -> None:
+    segments = [{"straight_m": 1.0}, {"arc_radius_m": 0.4, "angle_deg": 90}]
+    assert error_for(tmp_path, {"world": {"tunnels": [{**TUNNEL, "segments": segments}]}}) == (
+        "world.tunnels[0].segments[1].arc_radius_m: must be greater than width_m / 2 (0.4), got 0.4"
+    )
+
+
+def test_timeline_in_time_order(tmp_path: Path) -> None:
+    timeline = [{"t_s": 1.0, "v_mps": 1.0}, {"t_s": 2.0, "v_mps": 0.0}, {"t_s": 1.5, "v_mps": 0.5}]
+    assert error_for(tmp_path, {"operator": {"timeline": timeline}}) == (
+        "operator.timeline[2].t_s: entries must be in time order, got 1.5 after 2"
+    )
+
+
+def test_timeline_within_duration(tmp_path: Path) -> None:
+    timeline = [{"t_s": 1.0, "v_mps": 1.0}, {"t_s": 6.0, "v_mps": 0.0}]
+    assert error_for(tmp_path, {"operator": {"timeline": timeline}}) == (
+        "operator.timeline[1].t_s: must be at most duration_s (5), got 6"
+    )
+
+
+def test_timeline_entry_sets_something(tmp_path: Path) -> None:
+    assert error_for(tmp_path, {"operator": {"timeline": [{"t_s": 1.0, "ramp_s": 1.0}]}}) == (
+        "operator.timeline[0]: sets nothing: give request or one of v_mps, yaw_rate_radps, "
+        "com_height_m, torso_height_m, hip_roll_deg"
+    )
+
+
+def test_path_needs_exactly_one_source(tmp_path: Path) -> None:
+    path = {"waypoints_m": [[0, 0], [1, 0]], "follow_tunnel": 0, "speed_mps": 0.3}
+    assert error_for(tmp_path, {"world": {"tunnels": [TUNNEL]}, "operator": {"path": path}}) == (
+        "operator.path: give exactly one of waypoints_m or follow_tunnel"
+    )
+
+
+def test_follow_tunnel_index_exists(tmp_path: Path) -> None:
+    path = {"follow_tunnel": 1, "speed_mps": 0.3}
+    assert error_for(tmp_path, {"world": {"tunnels": [TUNNEL]}, "operator": {"path": path}}) == (
+        "operator.path.follow_tunnel: no tunnel 1 (world.tunnels has 1)"
+    )
+
+
+def test_push_body_is_a_robot_body(tmp_path: Path) -> None:
+    push = {"t_s": 1.0, "body": "head", "force_n": [1, 0, 0], "duration_s": 0.1}
+    assert error_for(tmp_path, {"disturbances": {"pushes": [push]}}) == (
+        f"disturbances.pushes[0].body: must be a robot body ({', '.join(ROBOT_BODIES)}), got 'head'"
+    )
+
+
+def test_push_duration_positive(tmp_path: Path) -> None:
+    push = {"t_s": 1.0, "force_n": [1, 0, 0], "duration_s": 0.0}
+    assert error_for(tmp_path, {"disturbances": {"pushes": [push]}}) == (
+        "disturbances.pushes[0].duration_s: must be greater than 0, got 0.0"
+    )
+
+
+def test_initial_pose_fits_mode(tmp_path: Path) -> None:
+    initial = {"mode": "balance", "pose": "crawl"}
+    assert error_for(tmp_path, {"robot": {"initial": initial}}) == (
+        "robot.initial.pose: mode balance starts from pose stand or squat, got 'crawl'"
+    )
+
+
+def test_initial_height_fits_pose(tmp_path: Path) -> None:
+    initial = {"mode": "hold", "pose": "crawl", "com_height_m": 0.7}
+    assert error_for(tmp_path, {"robot": {"initial": initial}}) == (
+        "robot.initial.com_height_m: only for pose stand or squat"
+    )
+
+
+@pytest.mark.parametrize(
+    ("expectation", "expected"),
+    [
+        ({"metric": "fell"}, "expectations[0]: give at least one of min, max or equals"),
+        (
+            {"metric": "x", "equals": 1, "max": 2},
+            "expectations[0].equals: cannot be combined with min or max",
+        ),
+        (
+            {"metric": "x", "min": 2, "max": 1},
+            "expectations[0].max: must be at least min (2), got 1",
+        ),
+        (
+            {"metric": "x", "equals": [1]},
+            "expectations[0].equals: must be true, false, a number or a string, got [1]",
+        ),
+    ],
+    ids=["no-bound", "equals-and-max", "min-above-max", "equals-not-scalar"],
+)
+def test_bad_expectation(tmp_path: Path, expectation: dict[str, Any], expected: str) -> None:
+    assert error_for(tmp_path, {"expectations": [expectation]}) == expected
+
+
+def test_description_is_one_line(tmp_path: Path) -> None:
+    assert error_for(tmp_path, {"description": "two\nlines"}) == "description: must be one line"
+
+
+# --- valid files -----------------------------------------------------------------------
+
+
+def test_full_example_loads_with_its_values(tmp_path: Path) -> None:
+    s = load_scenario(str(write(tmp_path, FULL, "full.yaml")))
+    assert (s.name, s.source) == ("full", str(tmp_path / "full.yaml"))
+    assert (s.description, s.duration_s, s.seed) == ("every key", 12.5, 3)
+    assert s.world.ground.friction == 0.8
+    tunnel = s.world.tunnels[0]
+    assert (tunnel.start.x_m, tunnel.start.y_m, tunnel.start.yaw_deg) == (1.0, -0.5, 10.0)
+    assert (tunnel.clearance_m, tunnel.width_m, tunnel.wall_thickness_m) == (0.6, 0.8, 0.1)
+    assert [seg.kind for seg in tunnel.segments] == ["straight", "arc"]
+    assert tunnel.segments[0].straight_m == 2.0
+    assert (tunnel.segments[1].arc_radius_m, tunnel.segments[1].angle_deg) == (2.5, -90.0)
+    box = s.world.boxes[0]
+    assert (box.pos_m, box.size_m, box.yaw_deg) == ((3.0, 0.0, 0.1), (0.2, 1.0, 0.2), 15.0)
+    slope = s.world.slopes[0]
+    assert (slope.start_x_m, slope.length_m, slope.width_m, slope.angle_deg) == (3, 2, 3, -5)
+    ini = s.robot.initial
+    assert (ini.mode, ini.pose, ini.com_height_m, ini.torso_height_m) == (
+        "balance",
+        "squat",
+        0.5,
+        None,
+    )
+    assert (ini.x_m, ini.y_m, ini.yaw_deg, ini.pitch_deg) == (0.1, 0.2, 45.0, 1.5)
+    p = s.robot.perturbation
+    assert (p.mass_scale, p.com_offset_m, p.link_length_scale) == (1.1, (0.01, 0.02, 0.03), 0.95)
+    assert (p.friction_scale, p.torque_limit_scale) == (0.0, 0.8)
+    sen = s.sensors
+    assert (sen.imu_attitude_noise_rad, sen.imu_gyro_noise_radps) == (0.001, 0.002)
+    assert (sen.imu_gyro_bias_radps, sen.imu_accel_noise_mps2) == ((0.1, 0.2, 0.3), 0.003)
+    assert (sen.encoder_noise_rad, sen.encoder_velocity_noise_radps) == (1e-4, 0.005)
+    assert sen.latency_ms == 50
+    first, second = s.operator.timeline
+    assert (first.t_s, first.v_mps, first.yaw_rate_radps, first.com_height_m) == (0.5, 1, 0.1, 0.72)
+    assert (first.ramp_s, first.request, first.torso_height_m) == (0.5, None, None)
+    assert (second.torso_height_m, second.hip_roll_deg, second.request) == (
+        0.35,
+        -3.0,
+        "kneel_to_crawl",
+    )
+    path = s.operator.path
+    assert path is not None
+    assert (path.waypoints_m, path.follow_tunnel, path.speed_mps) == (
+        [(0, 0), (2, 0), (2, 1.5)],
+        None,
+        0.3,
+    )
+    push = s.disturbances.pushes[0]
+    assert (push.t_s, push.body, push.force_n) == (2.0, "left_forearm", (80.0, 0.0, -1.0))
+    assert (push.duration_s, push.point_m) == (0.1, (0.0, 0.0, 0.25))
+    assert s.autonomy.enabled is True
+    assert [(e.name, e.metric, e.min, e.max, e.equals) for e in s.expectations] == [
+        ("fell", "fell", None, None, False),
+        ("speed tracking", "v_rmse_mps", None, 0.05, None),
+        ("support_margin_min_m", "support_margin_min_m", 0.0, None, None),
+    ]
+
+
+def test_defaults_fill_in(tmp_path: Path) -> None:
+    s = load_scenario(str(write(tmp_path, yaml.safe_dump(MINIMAL), "minimal.yaml")))
+    assert s.seed == 0
+    assert s.world.ground.friction == 1.0
+    assert (s.world.tunnels, s.world.boxes, s.world.slopes) == ([], [], [])
+    ini = s.robot.initial
+    assert (ini.mode, ini.pose, ini.com_height_m, ini.torso_height_m) == (
+        "balance",
+        "stand",
+        None,
+        None,
+    )
+    assert (ini.x_m, ini.y_m, ini.yaw_deg, ini.pitch_deg) == (0.0, 0.0, 0.0, 0.0)
+    p = s.robot.perturbation
+    assert (p.mass_scale, p.com_offset_m, p.link_length_scale) == (1.0, (0.0, 0.0, 0.0), 1.0)
+    assert (p.friction_scale, p.torque_limit_scale) == (1.0, 1.0)
+    assert s.sensors.model_dump() == {
+        "imu_attitude_noise_rad": 0.0,
+        "imu_gyro_noise_radps": 0.0,
+        "imu_gyro_bias_radps": (0.0, 0.0, 0.0),
+        "imu_accel_noise_mps2": 0.0,
+        "encoder_noise_rad": 0.0,
+        "encoder_velocity_noise_radps": 0.0,
+        "latency_ms": 0,
+    }
+    assert (s.operator.timeline, s.operator.path) == ([], None)
+    assert s.disturbances.pushes == []
+    assert s.autonomy.enabled is False
+    assert s.expectations == []
+
+
+def test_nested_defaults_fill_in(tmp_path: Path) -> None:
+    s = load_scenario(
+        str(
+            write(
+                tmp_path,
+                yaml.safe_dump(
+                    {
+                        **MINIMAL,
+                        "world": {"tunnels": [TUNNEL]},
+                        "robot": {"initial": {"mode": "crawl"}},
+                        "operator": {"timeline": [{"t_s": 1.0, "request": "kneel"}]},
+                        "disturbances": {
+                            "pushes": [{"t_s": 1.0, "force_n": [1, 0, 0], "duration_s": 0.1}]
+                        },
+                    }
+                ),
+            )
+        )
+    )
+    tunnel = s.world.tunnels[0]
+    assert (tunnel.start.x_m, tunnel.start.y_m, tunnel.start.yaw_deg) == (0.0, 0.0, 0.0)
+    assert tunnel.wall_thickness_m == 0.05
+    assert s.robot.initial.pose == "crawl"  # the crawl mode's own pose
+    assert s.operator.timeline[0].ramp_s == 0.0
+    assert (s.disturbances.pushes[0].body, s.disturbances.pushes[0].point_m) == (
+        "torso",
+        (0.0, 0.0, 0.0),
+    )
+
+
+def test_number_written_without_a_dot_is_a_number(tmp_path: Path) -> None:
+    # YAML 1.1 reads 1e-3 as a string; a scenario author means a number.
+    path = write(tmp_path, "description: x\nduration_s: 1\nsensors: {encoder_noise_rad: 1e-3}\n")
+    assert load_scenario(str(path)).sensors.encoder_noise_rad == 0.001
+
+
+def test_robot_bodies_are_the_links_with_mass() -> None:
+    assert ROBOT_BODIES[0] == "torso"
+    assert {"left_wheel", "right_wrist_wheel", "left_upper_arm"} <= set(ROBOT_BODIES)
+    assert not any(name.endswith("_ankle") for name in ROBOT_BODIES)  # massless frames
+
+
+# --- expectations ----------------------------------------------------------------------
+
+
+def expectation(**bound: Any) -> Expectation:
+    return Expectation.model_validate({"metric": "m", **bound})
+
+
+@pytest.mark.parametrize(
+    ("bound", "value", "ok"),
+    [
+        ({"equals": False}, False, True),
+        ({"equals": False}, np.bool_(False), True),
+        ({"equals": False}, True, False),
+        ({"equals": False}, 0, False),  # a number is not a boolean
+        ({"equals": 0}, 0, True),
+        ({"equals": 0}, 0.5, False),
+        ({"equals": "crawl"}, "crawl", True),
+        ({"max": 0.01}, 0.01, True),
+        ({"max": 0.01}, 0.0101, False),
+        ({"min": 0.0}, np.float64(0.0), True),
+        ({"min": 0.0}, -1e-9, False),
+        ({"min": 0.0, "max": 1.0}, 0.5, True),
+        ({"min": 0.0, "max": 1.0}, 1.5, False),
+        ({"max": 0}, np.int64(0), True),
+        ({"max": 1.0}, math.nan, False),
+        ({"max": 1.0}, None, False),  # the run did not produce the metric
+        ({"max": 1.0}, True, False),
+        ({"max": 1.0}, "0.5", False),
+    ],
+)
+def test_expectation_check(bound: dict[str, Any], value: Any, ok: bool) -> None:
+    assert expectation(**bound).check(value) is ok
+
+
+@pytest.mark.parametrize(
+    ("bound", "text"),
+    [
+        ({"equals": True}, "== true"),
+        ({"equals": 3}, "== 3.0"),
+        ({"max": 0.05}, "<= 0.05"),
+        ({"min": 0}, ">= 0"),
+        ({"min": 0, "max": 1}, "0 .. 1"),
+    ],
+)
+def test_expectation_bound_text(bound: dict[str, Any], text: str) -> None:
+    assert expectation(**bound).bound == text
+
+
+# --- built-ins -------------------------------------------------------------------------
+
+
+def test_every_builtin_loads() -> None:
+    descriptions = builtin_descriptions()
+    assert list(descriptions) == builtin_names()
+    for name in builtin_names():
+        scenario = load_scenario(name)
+        assert scenario.name == name
+        assert descriptions[name] == scenario.description
+
+
+def test_passive_fall() -> None:
+    s = load_scenario("passive_fall")
+    assert s.description == "the robot placed upright with zero torques falls"
+    assert s.duration_s == 3.0
+    assert (s.robot.initial.mode, s.robot.initial.pose, s.robot.initial.pitch_deg) == (
+        "passive",
+        "stand",
+        2.0,
+    )
+    assert [(e.metric, e.equals) for e in s.expectations] == [("fell", True)]
+
+
+def test_crawl_rest() -> None:
+    s = load_scenario("crawl_rest")
+    assert s.duration_s == 5.0
+    ini = s.robot.initial
+    assert (ini.mode, ini.pose, ini.torso_height_m) == ("hold", "crawl", 0.35)
+    assert [(e.metric, e.min, e.max, e.equals) for e in s.expectations] == [
+        ("fell", None, None, False),
+        ("drift_m", None, 0.01, None),
+        ("body_contacts", None, 0, None),
+        ("support_margin_min_m", 0.0, None, None),
+    ]
+
+
+def test_builtin_by_path_is_the_same_scenario() -> None:
+    by_name = load_scenario("crawl_rest")
+    assert load_scenario(by_name.source) == by_name
+
+
+# --- the documentation -----------------------------------------------------------------
+
+
+def _model_in(annotation: Any) -> type[BaseModel] | None:
+    """The scenario model inside an annotation such as X, X | None or list[X]."""
+    if isinstance(annotation, type) and issubclass(annotation, BaseModel):
+        return annotation
+    for arg in get_args(annotation):
+        if (model := _model_in(arg)) is not None:
+            return model
+    return None
+
+
+def schema_keys(model: type[BaseModel] = Scenario, prefix: str = "") -> set[str]:
+    """Every YAML key the schema has, as dotted paths (list entries not indexed)."""
+    keys = set()
+    for name, field in model.model_fields.items():
+        if model is Scenario and name in ("name", "source"):
+            continue
+        keys.add(prefix + name)
+        if (sub := _model_in(field.annotation)) is not None:
+            keys |= schema_keys(sub, f"{prefix}{name}.")
+    return keys
+
+
+def used_keys(data: Any, prefix: str = "") -> set[str]:
+    """Every key a parsed YAML document sets, in the form of `schema_keys`."""
+    if isinstance(data, list):
+        return set().union(*(used_keys(item, prefix) for item in data))
+    if not isinstance(data, dict):
+        return set()
+    return set().union(*({prefix + k} | used_keys(v, f"{prefix}{k}.") for k, v in data.items()))
+
+
+def doc_examples() -> list[str]:
+    return re.findall(r"^```yaml\n(.*?)^```", DOCS.read_text(encoding="utf-8"), re.M | re.S)
+
+
+def test_full_example_here_uses_every_key() -> None:
+    # Less the keys that the ones it sets exclude (pose squat, a waypoint path).
+    unused = schema_keys() - used_keys(yaml.safe_load(FULL))
+    assert unused == {"robot.initial.torso_height_m", "operator.path.follow_tunnel"}
+
+
+def test_doc_examples_load_and_use_every_key(tmp_path: Path) -> None:
+    examples = doc_examples()
+    assert len(examples) >= 2
+    for i, text in enumerate(examples):
+        load_scenario(str(write(tmp_path, text, f"doc_example_{i}.yaml")))
+    assert set().union(*(used_keys(yaml.safe_load(text)) for text in examples)) == schema_keys()
+
+
+def test_doc_documents_every_key() -> None:
+    text = DOCS.read_text(encoding="utf-8")
+    # Keys appear in the tables as `key`, `parent.key` or `key.child`.
+    leaves = {key.rsplit(".", 1)[-1] for key in schema_keys()}
+    assert {leaf for leaf in leaves if not re.search(rf"[`.]{leaf}[`.]", text)} == set()

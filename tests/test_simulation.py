@@ -1,0 +1,118 @@
+"""The MuJoCo backend: sensors, drives, disturbances and the world builder."""
+
+from __future__ import annotations
+
+from math import cos, radians, sin
+
+import mujoco
+import numpy as np
+import pytest
+
+from wheelleg.control.types import Command
+from wheelleg.robot.joints import INDEX, N_ACTUATED
+from wheelleg.robot.params import DEFAULT
+from wheelleg.scenarios.geometry import centreline, exit_pose
+from wheelleg.scenarios.schema import Scenario
+from wheelleg.sim.drives import Drives
+from wheelleg.sim.simulation import Simulation
+
+
+def scenario(**extra) -> Scenario:
+    return Scenario.model_validate({"description": "test", "duration_s": 1.0,
+                                    "robot": {"initial": {"mode": "passive"}}, **extra})
+
+
+def test_latency_delays_observations_by_whole_cycles():
+    sim = Simulation(scenario(sensors={"latency_ms": 3}))
+    sim.place(np.zeros(N_ACTUATED), 0.0)
+    truth, seen = [], []
+    for _ in range(20):
+        truth.append(sim.data.sensordata[sim._q].copy())
+        seen.append(sim.observe().q.copy())
+        sim.apply(Command())
+        sim.step()
+    np.testing.assert_array_equal(seen[3:], truth[:-3])
+
+
+def test_gyro_noise_and_bias_have_the_configured_statistics():
+    sim = Simulation(scenario(sensors={"imu_gyro_noise_radps": 0.02,
+                                       "imu_gyro_bias_radps": [0.01, 0.0, -0.01]}))
+    sim.place(np.zeros(N_ACTUATED), 0.0)
+    errors = []
+    true = sim.data.sensordata[sim._gyro].copy()
+    for _ in range(4000):
+        errors.append(sim.observe().imu_gyro_radps - true)
+    errors = np.asarray(errors)
+    np.testing.assert_allclose(errors.mean(0), [0.01, 0.0, -0.01], atol=2e-3)
+    np.testing.assert_allclose(errors.std(0), 0.02, rtol=0.1)
+
+
+def test_push_delivers_its_impulse():
+    """Without gravity or contact, the robot's momentum changes by force x duration."""
+    push = {"t_s": 0.01, "body": "torso", "force_n": [100.0, -40.0, 20.0], "duration_s": 0.05,
+            "point_m": [0.0, 0.1, 0.3]}
+    sim = Simulation(scenario(disturbances={"pushes": [push]}))
+    sim.model.opt.gravity[:] = 0.0
+    sim.place(np.zeros(N_ACTUATED), 0.0)
+    sim.data.qpos[2] += 1.0
+    for _ in range(100):
+        sim.apply(Command())
+        sim.step()
+    mujoco.mj_subtreeVel(sim.model, sim.data)
+    momentum = sim.model.body_mass.sum() * sim.data.subtree_linvel[1]
+    np.testing.assert_allclose(momentum, 0.05 * np.array(push["force_n"]), rtol=0.03)
+
+
+def test_drives_limit_torque_by_speed_and_elbow_angle():
+    drives = Drives(DEFAULT)
+    cmd = Command()
+    cmd.tau_ff[:] = 1e4
+    q, dq = np.zeros(N_ACTUATED), np.zeros(N_ACTUATED)
+    knee = INDEX["left_knee"]
+    elbow = INDEX["left_elbow"]
+    q[elbow] = radians(80)
+    tau = drives.torques(cmd, q, dq)
+    assert tau[knee] == pytest.approx(250.0)
+    assert tau[elbow] == pytest.approx(DEFAULT.elbow_curve.peak_nm)
+    # Half the no-load speed: half the torque in the direction of motion, full braking.
+    dq[knee] = 6.0
+    assert drives.torques(cmd, q, dq)[knee] == pytest.approx(125.0)
+    cmd.tau_ff[:] = -1e4
+    assert drives.torques(cmd, q, dq)[knee] == pytest.approx(-250.0)
+    # Figure 4: the rated torque is above 45 N m between 50 and 110 degrees only.
+    curve = DEFAULT.elbow_curve
+    assert curve.rated(radians(51)) > 45 and curve.rated(radians(109)) > 45
+    assert curve.rated(radians(45)) < 45 and curve.rated(radians(115)) < 45
+    cmd.tau_ff[:] = np.nan
+    assert np.all(drives.torques(cmd, q, dq) == 0.0) and drives.nonfinite
+
+
+def _ray(sim: Simulation, start, direction) -> float:
+    geomid = np.zeros(1, dtype=np.int32)
+    return mujoco.mj_ray(sim.model, sim.data, np.asarray(start, float),
+                         np.asarray(direction, float), None, 1, -1, geomid)
+
+
+@pytest.mark.parametrize("segments", [[{"straight_m": 2.0}],
+                                      [{"arc_radius_m": 2.5, "angle_deg": 90.0}]])
+def test_tunnel_has_its_clearance_and_width(segments):
+    tunnel = {"start": {"x_m": 1.0, "y_m": 0.5, "yaw_deg": 30.0}, "clearance_m": 0.6,
+              "width_m": 0.8, "segments": segments}
+    sim = Simulation(scenario(world={"tunnels": [tunnel]}))
+    sim.place(np.zeros(N_ACTUATED), 0.0, x_m=-3.0)
+    line = centreline(sim.scenario.world.tunnels[0])
+    for i in (len(line) // 4, len(line) // 2, 3 * len(line) // 4):
+        p = line[i]
+        heading = np.arctan2(*(line[i + 1] - line[i - 1])[::-1])
+        left = np.array((-sin(heading), cos(heading), 0.0))
+        assert _ray(sim, (*p, 0.1), (0, 0, 1)) == pytest.approx(0.5, abs=1e-6)
+        assert _ray(sim, (*p, 0.3), left) == pytest.approx(0.4, abs=0.004)
+        assert _ray(sim, (*p, 0.3), -left) == pytest.approx(0.4, abs=0.004)
+
+
+def test_curved_tunnel_exit_is_where_the_arc_ends():
+    sc = scenario(world={"tunnels": [{"clearance_m": 0.6, "width_m": 0.8, "segments": [
+        {"straight_m": 2.0}, {"arc_radius_m": 2.5, "angle_deg": 90.0}, {"straight_m": 1.0}]}]})
+    end = exit_pose(sc.world.tunnels[0])
+    assert (end.x, end.y) == pytest.approx((4.5, 3.5), abs=1e-9)
+    assert end.yaw == pytest.approx(np.pi / 2)
