@@ -100,8 +100,10 @@ class PlanarRobot:
         self.I_body = np.diag([p.I_x_kgm2, p.I_theta_kgm2 - p.M_b_kg * p.h_m**2,
                                p.I_gamma_kgm2])
 
-    def _axle(self, q):
-        return _rot_z(q[2]) @ np.array([0.0, 1.0, 0.0]) + 0j * q[0]
+    @staticmethod
+    def _axle(q):
+        """Direction of the wheel axle, +y of the heading frame."""
+        return _rot_z(q[2]) @ np.array([0.0, 1.0, 0.0])
 
     def points(self, q):
         """Body CoM, left and right wheel centres (left at +y) [m]."""
@@ -120,7 +122,7 @@ class PlanarRobot:
 
     def angular_jacobians(self, q):
         """Body, left wheel, right wheel: omega = J_w qdot."""
-        a = np.real(self._axle(q))
+        a = self._axle(q)
         z = np.array([0.0, 0.0, 1.0])
         out = []
         for k in (3, 4, 5):
@@ -132,7 +134,7 @@ class PlanarRobot:
 
     def mass_matrix(self, q):
         p = self.p
-        a = np.real(self._axle(q))
+        a = self._axle(q)
         R_b = _rot_z(q[2]) @ _rot_y(q[3])
         inertias = [R_b @ self.I_body @ R_b.T]
         inertias += [p.I_wd_kgm2 * (np.eye(3) - np.outer(a, a)) + p.I_w_kgm2 * np.outer(a, a)] * 2

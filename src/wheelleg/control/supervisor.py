@@ -7,12 +7,12 @@ robot left as it is), and falls back to the safe mode when the fall detector fir
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-from typing import Any, Protocol
+from typing import Protocol
 
 import numpy as np
 
 from wheelleg.control.estimator import ESTIMATE_FIELDS, Estimator
+from wheelleg.control.events import Event
 from wheelleg.control.joint_hold import JointHold, Passive, SafeDamping
 from wheelleg.control.posture import support_feet
 from wheelleg.control.types import Command, Mode, Observation, OperatorCommand
@@ -22,17 +22,6 @@ from wheelleg.robot.params import DEFAULT, RobotParams
 
 class Controller(Protocol):
     def step(self, observation: Observation, command: OperatorCommand) -> Command: ...
-
-
-@dataclass
-class Event:
-    """Something the run log should say: a mode change, a refusal, a fault."""
-
-    t_s: float
-    kind: str
-    """'mode', 'refused', 'warning' or 'fault'."""
-    message: str
-    data: dict[str, Any] = field(default_factory=dict)
 
 
 # Requests each mode accepts, and the mode each leads to.

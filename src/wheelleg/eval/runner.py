@@ -16,9 +16,10 @@ from typing import Any
 
 import numpy as np
 
+from wheelleg.control.events import Event
 from wheelleg.control.operator import Timeline
 from wheelleg.control.posture import initial_posture
-from wheelleg.control.supervisor import Event, Supervisor
+from wheelleg.control.supervisor import Supervisor
 from wheelleg.control.types import Mode
 from wheelleg.eval.metrics import generic_metrics
 from wheelleg.eval.telemetry import MODES, TelemetryWriter, read_telemetry

@@ -111,10 +111,14 @@ class Dynamics:
         # Columns of the actuated joints in the Pinocchio velocity vector.
         self.v_index = np.array([m.idx_vs[m.getJointId(n)] for n in ACTUATED])
         self.q_index = np.array([m.idx_qs[m.getJointId(n)] for n in ACTUATED])
+        # Velocity columns the CoM Jacobian keeps: torso rotation, actuated joints.
+        self._columns = np.concatenate(([3, 4, 5], self.v_index))
         self.q = pin.neutral(m)
         self.v = np.zeros(m.nv)
         self._R_w = np.eye(3)
         self._origin = np.zeros(3)
+        self._com = np.zeros(3)
+        self._J = np.zeros((3, len(self._columns)))
 
     def configuration(self, imu_quat_wxyz: np.ndarray, q_act: np.ndarray) -> np.ndarray:
         """Pinocchio configuration with the torso at the origin [m] and the given attitude."""
@@ -128,23 +132,38 @@ class Dynamics:
                gyro_radps: np.ndarray | None = None, dq_act: np.ndarray | None = None) -> None:
         """Set the state: torso attitude (w, x, y, z), joint angles [rad] and, for
         velocities, the torso angular velocity in the torso frame [rad/s] and joint
-        velocities [rad/s] (`wheelleg.robot.joints` order)."""
-        self.q = self.configuration(imu_quat_wxyz, q_act)
-        self.v[:] = 0.0
-        if gyro_radps is not None:
-            self.v[3:6] = gyro_radps
-        if dq_act is not None:
-            self.v[self.v_index] = dq_act
+        velocities [rad/s] (`wheelleg.robot.joints` order).
+
+        Runs in every control cycle: one kinematics pass, then the body CoM and its
+        Jacobian in Sigma_w are cached for the accessors.
+        """
+        q, v = self.q, self.v
+        w, x, y, z = imu_quat_wxyz
+        q[3], q[4], q[5], q[6] = x, y, z, w
+        q[self.q_index] = q_act
+        v[3:6] = 0.0 if gyro_radps is None else gyro_radps
+        v[self.v_index] = 0.0 if dq_act is None else dq_act
         m, d = self.model, self.data
-        pin.forwardKinematics(m, d, self.q, self.v)
-        pin.computeJointJacobians(m, d, self.q)
-        pin.jacobianCenterOfMass(m, d, self.q, False)
-        pL, pR = (d.oMi[j].translation for j in self.wheel_joint_ids)
+        pin.forwardKinematics(m, d, q, v)
+        pin.computeJointJacobians(m, d)
+        pin.jacobianCenterOfMass(m, d, False)
+        jL, jR = self.wheel_joint_ids
+        pL, pR = d.oMi[jL].translation, d.oMi[jR].translation
         self._origin = 0.5 * (pL + pR)
-        axle = pL - pR
-        y = np.array([axle[0], axle[1], 0.0])
-        y /= np.linalg.norm(y)
-        self._R_w = np.column_stack((np.cross(y, (0.0, 0.0, 1.0)), y, (0.0, 0.0, 1.0)))
+        ax, ay = pL[0] - pR[0], pL[1] - pR[1]
+        n = (ax * ax + ay * ay) ** 0.5
+        cy, sy = ay / n, -ax / n
+        # Columns x, y, z of Sigma_w: x = y cross z is (y_y, -y_x, 0).
+        self._R_w = np.array(((cy, -sy, 0.0), (sy, cy, 0.0), (0.0, 0.0, 1.0)))
+        mw = 0.5 * self.wheel_mass_kg
+        c = (self.total_mass_kg * d.com[0] - mw * (pL + pR)) / self.body_mass_kg
+        self._com = self._R_w.T @ (c - self._origin)
+        frame = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+        JL = pin.getJointJacobian(m, d, jL, frame)[:3, self._columns]
+        JR = pin.getJointJacobian(m, d, jR, frame)[:3, self._columns]
+        J = (self.total_mass_kg / self.body_mass_kg) * d.Jcom[:, self._columns]
+        J -= (mw / self.body_mass_kg + 0.5) * (JL + JR)
+        self._J = self._R_w.T @ J
 
     @property
     def R_w(self) -> np.ndarray:
@@ -155,33 +174,20 @@ class Dynamics:
         """A point of the (torso-at-origin) world frame, in Sigma_w [m]."""
         return self._R_w.T @ (p_world - self._origin)
 
-    def _wheel_jacobians(self) -> tuple[np.ndarray, np.ndarray]:
-        frame = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
-        return tuple(pin.getJointJacobian(self.model, self.data, j, frame)[:3]
-                     for j in self.wheel_joint_ids)
-
     def body_com(self) -> np.ndarray:
         """Body CoM (all but the drive wheels) in Sigma_w [m], (3,): P_CoM of (5)/(23)."""
-        d = self.data
-        pL, pR = (d.oMi[j].translation for j in self.wheel_joint_ids)
-        mw = self.wheel_mass_kg / 2
-        c = (self.total_mass_kg * d.com[0] - mw * (pL + pR)) / self.body_mass_kg
-        return self.to_wheel_frame(c)
+        return self._com
 
     def com_jacobian(self) -> np.ndarray:
         """Jacobian (29) of the body CoM relative to the axle midpoint, in Sigma_w axes,
         (3, 3 + 14): columns are the torso angular velocity (torso frame) then the
         actuated joint velocities. Base translation does not move the relative CoM; the
         turning of Sigma_w itself (a yaw of the axle) is not included."""
-        JL, JR = self._wheel_jacobians()
-        mw = self.wheel_mass_kg / 2
-        J = (self.total_mass_kg * self.data.Jcom - mw * (JL + JR)) / self.body_mass_kg
-        J = self._R_w.T @ (J - 0.5 * (JL + JR))
-        return np.hstack((J[:, 3:6], J[:, self.v_index]))
+        return self._J
 
     def body_com_velocity(self) -> np.ndarray:
         """Velocity of the body CoM relative to the axle midpoint, Sigma_w axes [m/s]."""
-        return self.com_jacobian() @ np.concatenate((self.v[3:6], self.v[self.v_index]))
+        return self._J @ self.v[self._columns]
 
     def pendulum(self) -> Pendulum:
         """h, I_theta, I_gamma of the current posture, by (12)-(14)."""
