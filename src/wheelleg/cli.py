@@ -123,6 +123,34 @@ def cmd_view(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_campaign(args: argparse.Namespace) -> int:
+    from wheelleg.eval.campaign import CampaignError, load_spec, run_campaign
+
+    scenario = _load(args.scenario)
+    preflight(scenario)
+    stamp = datetime.now().strftime("%Y%m%d-%H%M%S")
+    out = Path(args.out) if args.out else Path("runs") / f"campaign-{scenario.name}-{stamp}"
+    try:
+        spec = load_spec(args.randomize) if args.randomize else None
+        result = run_campaign(scenario, args.trials, out, spec=spec, seed=args.seed,
+                              backend=args.backend, workers=args.workers, address=args.address,
+                              keep_telemetry=args.keep_telemetry)
+    except CampaignError as e:
+        raise BadInput(str(e)) from None
+    s = result.summary
+    ok, n = s["success"]["count"], s["trials_run"]
+    lo, hi = s["success"]["wilson95"]
+    stopped = "  STOPPED by Ctrl-C" if s["interrupted"] else ""
+    print(f"{scenario.name}: {ok}/{n} trials succeeded ({100 * ok / max(n, 1):.1f} %, "
+          f"Wilson 95 % {100 * lo:.1f}-{100 * hi:.1f} %) in {s['wall_time_s']:.0f} s, "
+          f"{s['trials_per_min']:.1f} trials/min{stopped}  ({out})")
+    for f in s["failures"][:20]:
+        print(f"  FAIL trial {f['trial']} ({f['failed']}): {f['reproduce']}")
+    if len(s["failures"]) > 20:
+        print(f"  ... {len(s['failures']) - 20} more failures in {out / 'summary.json'}")
+    return result.exit_code
+
+
 def parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="wheelleg", description=__doc__)
     sub = p.add_subparsers(dest="command", required=True)
@@ -147,6 +175,22 @@ def parser() -> argparse.ArgumentParser:
     v.add_argument("scenario")
     v.add_argument("--seed", type=int)
     v.set_defaults(func=cmd_view)
+    c = sub.add_parser("campaign", help="run a scenario many times with randomized "
+                                        "perturbations (docs/campaigns.md)")
+    c.add_argument("scenario", help="built-in name (see `wheelleg list`) or YAML path")
+    c.add_argument("--trials", type=int, required=True, help="number of trials")
+    c.add_argument("--randomize", metavar="FILE",
+                   help="randomization spec YAML (default: the built-in spec)")
+    c.add_argument("--backend", choices=("local", "ray"), default="local",
+                   help="local process pool (default) or Ray")
+    c.add_argument("--address", help="Ray cluster address (default: a local Ray instance)")
+    c.add_argument("--workers", type=int,
+                   help="trials at once (default: CPU count, or the Ray cluster's CPUs)")
+    c.add_argument("--out", help="campaign folder (default runs/campaign-<scenario>-<timestamp>)")
+    c.add_argument("--seed", type=int, help="campaign seed (default: the scenario's seed)")
+    c.add_argument("--keep-telemetry", action="store_true",
+                   help="keep every trial's telemetry (default: failing trials' only)")
+    c.set_defaults(func=cmd_campaign)
     return p
 
 

@@ -31,11 +31,19 @@ class Estimator:
         self.dyn = dynamics
         self.wheel_radius = dynamics.params.geometry.wheel_radius
         self.x = np.zeros(len(ESTIMATE_FIELDS))
+        self._last: Observation | None = None
         m = dynamics.model
         self._knees = [m.getJointId(f"{s}_knee") for s in dynamics.params.sides]
 
     def update(self, obs: Observation) -> np.ndarray:
-        """The estimate vector (`ESTIMATE_FIELDS` order) for this observation."""
+        """The estimate vector (`ESTIMATE_FIELDS` order) for this observation.
+
+        Computed once per observation: the supervisor and the mode controller may both
+        ask in the same cycle.
+        """
+        if obs is self._last:
+            return self.x
+        self._last = obs
         dyn = self.dyn
         dyn.update(obs.imu_quat, obs.q, obs.imu_gyro_radps, obs.dq)
         p = dyn.body_com()

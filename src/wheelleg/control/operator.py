@@ -11,7 +11,7 @@ from dataclasses import dataclass
 from math import radians
 from typing import Protocol
 
-from wheelleg.control.types import Mode, OperatorCommand
+from wheelleg.control.types import OperatorCommand, Request
 
 SETPOINTS = ("v_mps", "yaw_rate_radps", "com_height_m", "torso_height_m", "hip_roll_rad")
 """Operator setpoints, as fields of `OperatorCommand`."""
@@ -59,7 +59,7 @@ class Timeline:
                 value = target
             self._ramps[name] = ramps
         self._initial = initial
-        self._requests = [(e.t_s, Mode(e.request)) for e in entries if e.request is not None]
+        self._requests = [(e.t_s, Request(e.request)) for e in entries if e.request is not None]
         self._next_request = 0
 
     def _value(self, name: str, t: float) -> float | None:

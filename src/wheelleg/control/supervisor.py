@@ -11,11 +11,12 @@ from typing import Protocol
 
 import numpy as np
 
-from wheelleg.control.estimator import ESTIMATE_FIELDS, Estimator
+from wheelleg.control.balance import BalanceController
+from wheelleg.control.estimator import Estimator
 from wheelleg.control.events import Event
 from wheelleg.control.joint_hold import JointHold, Passive, SafeDamping
 from wheelleg.control.posture import support_feet
-from wheelleg.control.types import Command, Mode, Observation, OperatorCommand
+from wheelleg.control.types import Command, Mode, Observation, OperatorCommand, Request
 from wheelleg.robot.dynamics import Dynamics
 from wheelleg.robot.params import DEFAULT, RobotParams
 
@@ -24,16 +25,25 @@ class Controller(Protocol):
     def step(self, observation: Observation, command: OperatorCommand) -> Command: ...
 
 
-# Requests each mode accepts, and the mode each leads to.
-TRANSITIONS: dict[Mode, dict[Mode, Mode]] = {
+# Requests each mode accepts, and the mode each leads to. SAFE is accepted anywhere.
+TRANSITIONS: dict[Mode, dict[Request, Mode]] = {
     Mode.PASSIVE: {},
     Mode.HOLD: {},
+    Mode.BALANCE: {},
     Mode.SAFE: {},
 }
+WHY_NOT: dict[tuple[Mode, Request], str] = {
+    (Mode.BALANCE, Request.STAND): "already balancing",
+}
+"""Reasons for refusals a person would ask about."""
 
 
 class Supervisor:
-    """Chains the mode controllers; `step(observation, command) -> Command`."""
+    """Chains the mode controllers; `step(observation, command) -> Command`.
+
+    Mode controllers are plain objects with `step`; those with `start(observation)` are
+    started on the first cycle in their mode, and their `events` are passed on.
+    """
 
     def __init__(self, initial_mode: Mode, pose: str, q_initial: np.ndarray,
                  torso_pitch_rad: float, params: RobotParams = DEFAULT) -> None:
@@ -41,29 +51,36 @@ class Supervisor:
         self.dynamics = Dynamics(params)
         self.estimator = Estimator(self.dynamics)
         support = (support_feet(pose, params), torso_pitch_rad)
+        self.balance = BalanceController(self.estimator)
         self.controllers: dict[Mode, Controller] = {
             Mode.PASSIVE: Passive(),
             Mode.HOLD: JointHold(q_initial, params, support=support, dynamics=self.dynamics),
+            Mode.BALANCE: self.balance,
             Mode.SAFE: SafeDamping(params),
         }
         if initial_mode not in self.controllers:
             raise ValueError(f"no controller for initial mode {initial_mode.value!r}")
         self.mode = initial_mode
+        self._fresh = True
         self.events: list[Event] = []
-        self.estimate = np.zeros(len(ESTIMATE_FIELDS))
+        self.estimate = self.estimator.x
 
-    def _switch(self, t: float, mode: Mode, why: str) -> None:
-        self.events.append(Event(t, "mode", f"{self.mode.value} -> {mode.value}: {why}",
+    def _switch(self, t: float, mode: Mode, why: str, kind: str = "mode") -> None:
+        self.events.append(Event(t, kind, f"{self.mode.value} -> {mode.value}: {why}",
                                  {"from": self.mode.value, "to": mode.value}))
         self.mode = mode
+        self._fresh = True
 
-    def _request(self, t: float, request: Mode) -> None:
+    def _request(self, t: float, request: Request) -> None:
+        if request is Request.SAFE:
+            self._switch(t, Mode.SAFE, "operator requested safe")
+            return
         target = TRANSITIONS[self.mode].get(request)
         if target is None:
+            why = WHY_NOT.get((self.mode, request), "no such transition from here")
             self.events.append(Event(t, "refused",
                                      f"{request.value!r} refused in mode {self.mode.value!r}: "
-                                     "no such transition from here",
-                                     {"request": request.value, "mode": self.mode.value}))
+                                     f"{why}", {"request": request.value, "mode": self.mode.value}))
             return
         self._switch(t, target, f"operator requested {request.value}")
 
@@ -71,5 +88,18 @@ class Supervisor:
         t = observation.time_s
         if command.request is not None:
             self._request(t, command.request)
-        self.estimate = self.estimator.update(observation)
-        return self.controllers[self.mode].step(observation, command)
+        self.estimator.update(observation)
+        if self.mode is Mode.BALANCE and self.balance.started and self.balance.falling():
+            theta = self.estimator.x[0]
+            self._switch(t, Mode.SAFE, f"fall detected: CoM tilt {theta:.2f} rad", "fault")
+        controller = self.controllers[self.mode]
+        if self._fresh:
+            self._fresh = False
+            if hasattr(controller, "start"):
+                controller.start(observation)
+        cmd = controller.step(observation, command)
+        events = getattr(controller, "events", None)
+        if events:
+            self.events.extend(events)
+            events.clear()
+        return cmd

@@ -80,6 +80,21 @@ class Mode(StrEnum):
     """Fallen or faulted: joints damped, wheels braked."""
 
 
+class Request(StrEnum):
+    """Mode transitions an operator (or the autonomy) can ask the supervisor for."""
+
+    KNEEL = "kneel"
+    """Balance -> kneeling (paper, Section 4.1)."""
+    CRAWL = "crawl"
+    """Kneeling -> crawling (motion library)."""
+    STAND = "stand"
+    """Kneeling or crawling -> standing recovery -> balance (Section 4.2)."""
+    CRAWL_TO_KNEEL = "crawl_to_kneel"
+    KNEEL_TO_CRAWL = "kneel_to_crawl"
+    SAFE = "safe"
+    """Stop: joints damped, wheels braked."""
+
+
 @dataclass
 class OperatorCommand:
     """What the operator (teleop, a scripted timeline or the autonomy) asks for."""
@@ -94,5 +109,5 @@ class OperatorCommand:
     """Crawling torso height reference H_torso [m]; None keeps the current one."""
     hip_roll_rad: float | None = None
     """Crawling turn by hip roll beta_1 [rad]; None lets the path follower choose."""
-    request: Mode | None = None
-    """A mode transition request (kneel, crawl, stand...), None for none."""
+    request: Request | None = None
+    """A mode transition request, None for none."""

@@ -21,6 +21,7 @@ from wheelleg.control.operator import Timeline
 from wheelleg.control.posture import initial_posture
 from wheelleg.control.supervisor import Supervisor
 from wheelleg.control.types import Mode
+from wheelleg.eval.balance_metrics import height_metrics, push_metrics, tracking_metrics
 from wheelleg.eval.metrics import generic_metrics
 from wheelleg.eval.telemetry import MODES, TelemetryWriter, read_telemetry
 from wheelleg.robot.dynamics import Dynamics
@@ -118,6 +119,20 @@ def run_scenario(scenario: Scenario, out_dir: Path, seed: int | None = None,
     return RunResult(out_dir, metrics)
 
 
+def scenario_metrics(tel: dict[str, np.ndarray], scenario: Scenario) -> dict[str, Any]:
+    """The metrics a scenario's content calls for: tracking when the operator commands
+    speed or yaw rate, CoM height when it commands heights, pushes when there are any."""
+    entries = scenario.operator.timeline
+    out: dict[str, Any] = {}
+    if any(e.v_mps is not None or e.yaw_rate_radps is not None for e in entries):
+        out.update(tracking_metrics(tel, scenario))
+    if any(e.com_height_m is not None for e in entries):
+        out.update(height_metrics(tel, scenario))
+    if scenario.disturbances.pushes:
+        out.update(push_metrics(tel, scenario))
+    return out
+
+
 def prepare(scenario: Scenario, seed: int | None = None) -> tuple[Simulation, Supervisor, Timeline]:
     """The simulated robot placed in its starting pose, its supervisor and operator."""
     sim = Simulation(scenario, seed)
@@ -176,6 +191,7 @@ def _simulate(scenario: Scenario, out_dir: Path, seed: int, events: EventLog, vi
         recorder.close()
     tel = read_telemetry(out_dir / "telemetry.parquet")
     out = generic_metrics(tel)
+    out.update(scenario_metrics(tel, scenario))
     cycles_us = cycle_ns[:done] / 1e3
     out.update({
         "completed": done == n_steps,

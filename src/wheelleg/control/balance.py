@@ -1,0 +1,242 @@
+"""Upright balanced moving on two wheels (paper, Section 3.2.2, Figure 6).
+
+Two layers, as in the paper. The balance controller is the LQR on the wheeled inverted
+pendulum, u = -K~ (x_hat - x_ref) (15), with K~ rescheduled every 5 cycles from the
+live h, I_theta, I_gamma (12)-(14); it drives the hub motors in torque. The body motion
+controller holds hips, knees and arms in position control on the balanced stance of
+the current CoM height reference (the CoM straight over the axle, found through the CoM
+Jacobian (29)), with the static joint torques as feed-forward.
+
+The operator moves the references: the wheel-angle references advance at the speeds of
+the rate-limited v_ref and yaw rate, and a steady acceleration adds the tilt and torque
+that hold it (so the robot leans into it instead of lagging). The CoM height reference
+moves at a limited rate between the lowest and highest balanced stance; a height out of
+that range is refused with a logged reason.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from math import copysign
+
+import numpy as np
+
+from wheelleg.control.estimator import IDX, Estimator
+from wheelleg.control.events import Event
+from wheelleg.control.joint_hold import joint_gains
+from wheelleg.control.lqr import GainSchedule
+from wheelleg.control.posture import balanced_stance
+from wheelleg.control.types import Command, Observation, OperatorCommand
+from wheelleg.robot.joints import N_ACTUATED, WHEELS
+from wheelleg.robot.params import GRAVITY_MPS2
+
+
+@dataclass(frozen=True)
+class BalanceConfig:
+    """Tuning of the balance mode (assumed values, each with its reason)."""
+
+    schedule_period: int = 5
+    """Control cycles between gain updates (paper, Section 3.2.2: every five periods)."""
+    accel_max_mps2: float = 1.5
+    """Acceleration limit of the speed command [m/s^2]: 0.15 g keeps the lean under
+    ~10 degrees."""
+    smoothing_s: float = 0.12
+    """Time constant of each of the three lags that smooth the speed reference [s]: the
+    reference trajectory needs four derivatives (see `FlatReference`)."""
+    yaw_accel_max_radps2: float = 3.0
+    """Rate limit of the yaw-rate reference [rad/s^2]."""
+    height_rate_mps: float = 0.06
+    """Speed of the CoM height reference [m/s] (Figure 20: 0.24 m in about 4 s)."""
+    wheel_error_max_rad: float = 2.5
+    """Largest wheel-angle error the LQR sees [rad] (0.32 m): after a push the robot
+    comes to rest where it can instead of racing back to where it was."""
+    fall_theta_rad: float = 0.6
+    """CoM tilt beyond which the robot is falling and the mode gives up [rad]."""
+    h_min_m: float = 0.34
+    """Lowest balanced CoM height offered [m] (knees near their 135 degree limit)."""
+    h_max_m: float = 0.73
+    """Highest balanced CoM height offered [m] (knees just bent)."""
+    h_step_m: float = 0.0025
+    """Spacing of the precomputed stance table [m]."""
+
+
+class StanceTable:
+    """Balanced stances q*(h) precomputed over the CoM height range, interpolated.
+
+    Each entry comes from `balanced_stance` (Newton on the CoM Jacobian (29)); linear
+    interpolation between 2.5 mm steps is exact to well under a millimetre of CoM.
+    """
+
+    def __init__(self, estimator: Estimator, config: BalanceConfig) -> None:
+        dyn = estimator.dyn
+        self.h = np.arange(config.h_min_m, config.h_max_m + 1e-9, config.h_step_m)
+        self.q = np.array([balanced_stance(h, dyn) for h in self.h])
+        self.dq_dh = np.gradient(self.q, self.h, axis=0)
+
+    def __call__(self, h_m: float) -> tuple[np.ndarray, np.ndarray]:
+        """Stance joint angles [rad] and their derivative in h [rad/m] at `h_m` [m]."""
+        k = int(np.clip(np.searchsorted(self.h, h_m) - 1, 0, len(self.h) - 2))
+        w = (h_m - self.h[k]) / (self.h[k + 1] - self.h[k])
+        return self.q[k] + w * (self.q[k + 1] - self.q[k]), self.dq_dh[k]
+
+
+def _toward(value: float, target: float, max_step: float) -> float:
+    step = target - value
+    return target if abs(step) <= max_step else value + copysign(max_step, step)
+
+
+class FlatReference:
+    """A reference trajectory of the pitch block of (7) that the linear model can follow
+    exactly, so the LQR only corrects disturbances instead of lagging behind a ramp.
+
+    The pitch block, with phi the mean wheel angle and u_s = M_L + M_R:
+        I_theta ddtheta + m12 ddphi = M_b g h theta - u_s,   m12 ddtheta + m22 ddphi = u_s,
+    m12 = M_b h R_w, m22 = M R_w^2 + 2 I_w. Its sum makes y = (m12 + m22) phi +
+    (I_theta + m12) theta a flat output: ddy = M_b g h theta. A speed s(t) with three
+    continuous derivatives (the rate-limited command through three lags) gives
+    dy = (m12 + m22) s / R_w, and from y's derivatives the tilt, wheel rate and torque
+    references follow algebraically. In steady acceleration a the robot leans
+    theta = (m12 + m22) a / (R_w M_b g h), about a / g.
+    """
+
+    def __init__(self, params, config: BalanceConfig, dt_s: float) -> None:
+        m, g = params.masses, params.geometry
+        self.R = g.wheel_radius
+        self.M_b = m.body_kg
+        self.m22 = (m.body_kg + 2 * m.wheel_kg) * self.R**2 + 2 * m.wheel_axle_inertia_kgm2
+        self.a_max = config.accel_max_mps2
+        self.tau = config.smoothing_s
+        self.dt = dt_s
+        self.reset(0.0)
+
+    def reset(self, v_mps: float) -> None:
+        """Rest at speed `v_mps` [m/s]."""
+        self.v_limited = v_mps
+        self.lags = np.full(3, v_mps)
+
+    def step(self, v_cmd_mps: float, h_m: float, I_theta_kgm2: float
+             ) -> tuple[float, float, float, float]:
+        """theta_ref [rad], dtheta_ref [rad/s], dphi_ref [rad/s] (mean wheel rate) and the
+        total wheel torque u_s [N m] of the reference at this cycle."""
+        dt, tau = self.dt, self.tau
+        self.v_limited = _toward(self.v_limited, v_cmd_mps, self.a_max * dt)
+        s1, s2, s3 = self.lags
+        d = np.array(((self.v_limited - s1), (s1 - s2), (s2 - s3))) / tau
+        self.lags += d * dt
+        s1, s2, s3 = self.lags
+        e0, e1, e2 = self.v_limited - s1, s1 - s2, s2 - s3
+        ds = e2 / tau
+        dds = (e1 - e2) / tau**2
+        ddds = (e0 - 2 * e1 + e2) / tau**3
+        m12 = self.M_b * h_m * self.R
+        c = (m12 + self.m22) / self.R
+        mgh = self.M_b * GRAVITY_MPS2 * h_m
+        theta, dtheta, ddtheta = c * ds / mgh, c * dds / mgh, c * ddds / mgh
+        lever = I_theta_kgm2 + m12
+        dphi = (c * s3 - lever * dtheta) / (m12 + self.m22)
+        ddphi = (c * ds - lever * ddtheta) / (m12 + self.m22)
+        return theta, dtheta, dphi, m12 * ddtheta + self.m22 * ddphi
+
+
+class BalanceController:
+    """Two-wheeled balance with the body motion controller; `step(observation, command)`."""
+
+    def __init__(self, estimator: Estimator, config: BalanceConfig | None = None,
+                 dt_s: float = 0.001) -> None:
+        self.estimator = estimator
+        self.params = estimator.dyn.params
+        self.config = config or BalanceConfig()
+        self.dt = dt_s
+        self.schedule = GainSchedule(robot=self.params,
+                                     b_f_nms=self.params.joints[3].damping_nms)
+        self.stances = StanceTable(estimator, self.config)
+        g = self.params.geometry
+        self.R = g.wheel_radius
+        self.half_track = g.wheel_distance / 2
+        self.reference = FlatReference(self.params, self.config, dt_s)
+        self.kp, self.kd = joint_gains(self.params)
+        self.kp[list(WHEELS)] = self.kd[list(WHEELS)] = 0.0
+        self._feet = [f"{s}_wheel" for s in self.params.sides]
+        self.events: list[Event] = []
+        self.command = Command(kp=self.kp.copy(), kd=self.kd.copy())
+        self.started = False
+
+    # -- references -----------------------------------------------------------------
+
+    def start(self, observation: Observation) -> None:
+        """Take over from the current state: references where the robot is now."""
+        x = self.estimator.update(observation)
+        self.phi_ref = np.array([x[IDX["phi_left_rad"]], x[IDX["phi_right_rad"]]])
+        self.reference.reset(x[IDX["v_mps"]])
+        self.yaw_rate_ref = 0.0
+        h = float(np.hypot(x[IDX["com_x_m"]], x[IDX["com_z_m"]]))
+        self.h_ref = float(np.clip(h, self.config.h_min_m, self.config.h_max_m))
+        self.h_target = self.h_ref
+        self._cycle = 0
+        self._tau_body = np.zeros(N_ACTUATED)
+        self._schedule(observation)
+        self.started = True
+
+    def _set_height(self, t: float, h: float) -> None:
+        c = self.config
+        if not c.h_min_m <= h <= c.h_max_m:
+            self.events.append(Event(
+                t, "refused", f"CoM height {h:.3f} m refused: balanced stances span "
+                f"{c.h_min_m:.3f}-{c.h_max_m:.3f} m", {"com_height_m": h}))
+            return
+        self.h_target = h
+
+    def _schedule(self, observation: Observation) -> None:
+        """Every `schedule_period` cycles: K~ from h, I_theta, I_gamma (12)-(15), and the
+        static torques of the stance on both wheels."""
+        dyn = self.estimator.dyn
+        pend = dyn.pendulum()
+        self.h_m, self.I_theta = pend.h_m, pend.I_theta_kgm2
+        self.K = self.schedule.update(pend.h_m, pend.I_theta_kgm2, pend.I_gamma_kgm2)
+        self._tau_body = dyn.support_torques(self._feet)[0]
+
+    # -- the loop -------------------------------------------------------------------
+
+    def step(self, observation: Observation, command: OperatorCommand) -> Command:
+        if not self.started:
+            self.start(observation)
+        c, dt = self.config, self.dt
+        x = self.estimator.update(observation)
+        if command.com_height_m is not None and command.com_height_m != self.h_target:
+            self._set_height(observation.time_s, command.com_height_m)
+        self._cycle += 1
+        if self._cycle % c.schedule_period == 0:
+            self._schedule(observation)
+        theta_ref, dtheta_ref, dphi_s, u_s = self.reference.step(command.v_mps, self.h_m,
+                                                                 self.I_theta)
+        self.yaw_rate_ref = _toward(self.yaw_rate_ref, command.yaw_rate_radps,
+                                    c.yaw_accel_max_radps2 * dt)
+        turn = self.yaw_rate_ref * self.half_track / self.R
+        dphi_ref = np.array([dphi_s - turn, dphi_s + turn])
+        self.phi_ref += dphi_ref * dt
+        phi = np.array([x[IDX["phi_left_rad"]], x[IDX["phi_right_rad"]]])
+        # Saturate the position error by dragging the reference along.
+        err = np.clip(phi - self.phi_ref, -c.wheel_error_max_rad, c.wheel_error_max_rad)
+        self.phi_ref = phi - err
+        e = np.array([x[IDX["theta_rad"]] - theta_ref, err[0], err[1],
+                      x[IDX["theta_dot_radps"]] - dtheta_ref,
+                      x[IDX["phi_dot_left_radps"]] - dphi_ref[0],
+                      x[IDX["phi_dot_right_radps"]] - dphi_ref[1]])
+        u = 0.5 * u_s - self.K @ e  # (15), about the reference trajectory
+        # Body motion: the stance of the moving height reference.
+        h_prev = self.h_ref
+        self.h_ref = _toward(self.h_ref, self.h_target, c.height_rate_mps * dt)
+        q_ref, dq_dh = self.stances(self.h_ref)
+        cmd = self.command
+        cmd.q_ref = q_ref
+        cmd.dq_ref = dq_dh * ((self.h_ref - h_prev) / dt)
+        cmd.tau_ff = self._tau_body.copy()
+        cmd.tau_ff[list(WHEELS)] = u
+        cmd.q_ref[list(WHEELS)] = 0.0
+        cmd.dq_ref[list(WHEELS)] = 0.0
+        return cmd
+
+    def falling(self) -> bool:
+        """The CoM tilt is past recovery."""
+        return abs(self.estimator.x[IDX["theta_rad"]]) > self.config.fall_theta_rad
+

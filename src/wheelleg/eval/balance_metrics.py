@@ -1,0 +1,101 @@
+"""Metrics of the balanced moving mode, from ground-truth telemetry."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from wheelleg.eval.metrics import fall_time
+
+TRANSIENT_S = 1.0
+"""Time after a setpoint change (and its ramp) left out of tracking errors [s]."""
+HOLD_S = 2.0
+"""The top speed is the best mean speed over this long [s]."""
+RECOVERED_THETA_RAD = 0.1
+"""A push is recovered when, by the next push (or the end), the CoM tilt is back
+within this [rad] and the robot has not fallen."""
+RECOVERED_SPEED_MPS = 0.2
+"""... and the robot rolls slower than this [m/s]."""
+
+
+def _settled(t: np.ndarray, entries, field: str) -> np.ndarray:
+    """Cycles not within `TRANSIENT_S` of a change of `field` (after its ramp)."""
+    keep = np.ones(len(t), dtype=bool)
+    keep &= t >= TRANSIENT_S
+    for e in entries:
+        if getattr(e, field) is not None:
+            keep &= ~((t >= e.t_s) & (t < e.t_s + e.ramp_s + TRANSIENT_S))
+    return keep
+
+
+def _rms(x: np.ndarray) -> float | None:
+    return float(np.sqrt(np.mean(x * x))) if x.size else None
+
+
+def world_com_velocity(tel: dict[str, np.ndarray]) -> np.ndarray:
+    """Velocity of the body CoM in the world along the robot's heading (Sigma_w x) [m/s]."""
+    t = tel["time_s"]
+    vx = np.gradient(tel["com_world_x_m"], t)
+    vy = np.gradient(tel["com_world_y_m"], t)
+    yaw = tel["yaw_w_rad"]
+    return np.cos(yaw) * vx + np.sin(yaw) * vy
+
+
+def tracking_metrics(tel: dict[str, np.ndarray], scenario) -> dict[str, Any]:
+    """Experiment 5.1: velocity and yaw-rate tracking, top speed held."""
+    t, entries = tel["time_s"], scenario.operator.timeline
+    v_ok, yaw_ok = _settled(t, entries, "v_mps"), _settled(t, entries, "yaw_rate_radps")
+    v, yaw_rate = tel["v_mps"], tel["yaw_rate_radps"]
+    window = max(1, round(HOLD_S / float(np.median(np.diff(t)))))
+    # Mean speed of the best 2 s window (a running mean by cumulative sums).
+    csum = np.concatenate(([0.0], np.cumsum(v)))
+    held = (csum[window:] - csum[:-window]) / window if len(v) >= window else np.array([np.nan])
+    return {
+        "v_rmse_mps": _rms((v - tel["v_cmd_mps"])[v_ok]),
+        "yaw_rate_rmse_radps": _rms((yaw_rate - tel["yaw_rate_cmd_radps"])[yaw_ok]),
+        "top_speed_mps": float(np.nanmax(held)),
+        "v_max_mps": float(v.max()),
+    }
+
+
+def height_metrics(tel: dict[str, np.ndarray], scenario) -> dict[str, Any]:
+    """Figures 19-20: the CoM height change and how still the CoM stays over the axle."""
+    t = tel["time_s"]
+    first, last = t < t[0] + 0.5, t > t[-1] - 0.5
+    vx = world_com_velocity(tel)
+    return {
+        "com_height_start_m": float(tel["com_z_m"][first].mean()),
+        "com_height_end_m": float(tel["com_z_m"][last].mean()),
+        "com_x_max_abs_m": float(np.abs(tel["com_x_m"]).max()),
+        "com_x_final_m": float(tel["com_x_m"][last].mean()),
+        "vx_max_abs_mps": float(np.abs(vx[2:]).max()),
+    }
+
+
+def push_metrics(tel: dict[str, np.ndarray], scenario) -> dict[str, Any]:
+    """The largest push impulse [N s] recovered, forward (+x of the robot) and backward.
+
+    A push counts as recovered when the robot has not fallen by the next push (or the
+    end of the run) and is then upright and slow again.
+    """
+    t = tel["time_s"]
+    pushes = sorted(scenario.disturbances.pushes, key=lambda p: p.t_s)
+    t_fall = fall_time(tel)
+    best = {"fwd": 0.0, "bwd": 0.0}
+    speed = np.abs(tel["v_mps"])
+    for k, p in enumerate(pushes):
+        t_check = pushes[k + 1].t_s if k + 1 < len(pushes) else t[-1]
+        if t_fall is not None and t_fall <= t_check:
+            break
+        i = min(np.searchsorted(t, t_check), len(t) - 1) - 1
+        recovered = abs(tel["theta_rad"][i]) < RECOVERED_THETA_RAD \
+            and speed[i] < RECOVERED_SPEED_MPS
+        yaw = tel["yaw_w_rad"][min(np.searchsorted(t, p.t_s), len(t) - 1)]
+        along = np.cos(yaw) * p.force_n[0] + np.sin(yaw) * p.force_n[1]
+        impulse = float(abs(along) * p.duration_s)
+        if recovered:
+            key = "fwd" if along > 0 else "bwd"
+            best[key] = max(best[key], impulse)
+    return {"max_push_recovered_fwd_Ns": best["fwd"], "max_push_recovered_bwd_Ns": best["bwd"],
+            "max_push_recovered_Ns": min(best.values())}
