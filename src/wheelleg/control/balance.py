@@ -16,6 +16,7 @@ that range is refused with a logged reason.
 
 from __future__ import annotations
 
+from bisect import bisect_right
 from dataclasses import dataclass
 from math import copysign
 
@@ -27,8 +28,13 @@ from wheelleg.control.joint_hold import joint_gains
 from wheelleg.control.lqr import GainSchedule
 from wheelleg.control.posture import balanced_stance
 from wheelleg.control.types import Command, Observation, OperatorCommand
-from wheelleg.robot.joints import N_ACTUATED, WHEELS
+from wheelleg.robot.joints import WHEELS
 from wheelleg.robot.params import GRAVITY_MPS2
+
+_THETA, _THETA_DOT = IDX["theta_rad"], IDX["theta_dot_radps"]
+_PHI_L, _PHI_R = IDX["phi_left_rad"], IDX["phi_right_rad"]
+_RATE_L, _RATE_R = IDX["phi_dot_left_radps"], IDX["phi_dot_right_radps"]
+_WHEEL_L, _WHEEL_R = WHEELS
 
 
 @dataclass(frozen=True)
@@ -72,12 +78,22 @@ class StanceTable:
         self.h = np.arange(config.h_min_m, config.h_max_m + 1e-9, config.h_step_m)
         self.q = np.array([balanced_stance(h, dyn) for h in self.h])
         self.dq_dh = np.gradient(self.q, self.h, axis=0)
+        self._h_list = self.h.tolist()
+        self._step = config.h_step_m
+        self._dq = np.diff(self.q, axis=0)
 
     def __call__(self, h_m: float) -> tuple[np.ndarray, np.ndarray]:
         """Stance joint angles [rad] and their derivative in h [rad/m] at `h_m` [m]."""
-        k = int(np.clip(np.searchsorted(self.h, h_m) - 1, 0, len(self.h) - 2))
-        w = (h_m - self.h[k]) / (self.h[k + 1] - self.h[k])
-        return self.q[k] + w * (self.q[k + 1] - self.q[k]), self.dq_dh[k]
+        k = min(max(bisect_right(self._h_list, h_m) - 1, 0), len(self._h_list) - 2)
+        w = (h_m - self._h_list[k]) / self._step
+        return self.q[k] + w * self._dq[k], self.dq_dh[k]
+
+    def write(self, h_m: float, dh_mps: float, q_out: np.ndarray, dq_out: np.ndarray) -> None:
+        """Write the stance at `h_m` [m], moving at `dh_mps` [m/s], into position and
+        velocity targets (in place: this runs every cycle)."""
+        q, dq_dh = self(h_m)
+        q_out[:] = q
+        np.multiply(dq_dh, dh_mps, out=dq_out)
 
 
 def _toward(value: float, target: float, max_step: float) -> float:
@@ -112,7 +128,7 @@ class FlatReference:
     def reset(self, v_mps: float) -> None:
         """Rest at speed `v_mps` [m/s]."""
         self.v_limited = v_mps
-        self.lags = np.full(3, v_mps)
+        self.lags = (v_mps, v_mps, v_mps)
 
     def step(self, v_cmd_mps: float, h_m: float, I_theta_kgm2: float
              ) -> tuple[float, float, float, float]:
@@ -121,9 +137,9 @@ class FlatReference:
         dt, tau = self.dt, self.tau
         self.v_limited = _toward(self.v_limited, v_cmd_mps, self.a_max * dt)
         s1, s2, s3 = self.lags
-        d = np.array(((self.v_limited - s1), (s1 - s2), (s2 - s3))) / tau
-        self.lags += d * dt
-        s1, s2, s3 = self.lags
+        k = dt / tau
+        s1, s2, s3 = s1 + k * (self.v_limited - s1), s2 + k * (s1 - s2), s3 + k * (s2 - s3)
+        self.lags = (s1, s2, s3)
         e0, e1, e2 = self.v_limited - s1, s1 - s2, s2 - s3
         ds = e2 / tau
         dds = (e1 - e2) / tau**2
@@ -172,9 +188,12 @@ class BalanceController:
         h = float(np.hypot(x[IDX["com_x_m"]], x[IDX["com_z_m"]]))
         self.h_ref = float(np.clip(h, self.config.h_min_m, self.config.h_max_m))
         self.h_target = self.h_ref
+        self._h_asked: float | None = None
         self._cycle = 0
-        self._tau_body = np.zeros(N_ACTUATED)
-        self._schedule(observation)
+        self._pendulum = self.estimator.dyn.pendulum()
+        self._schedule()
+        self._support()
+        self._error = np.zeros(6)
         self.started = True
 
     def _set_height(self, t: float, h: float) -> None:
@@ -186,14 +205,16 @@ class BalanceController:
             return
         self.h_target = h
 
-    def _schedule(self, observation: Observation) -> None:
-        """Every `schedule_period` cycles: K~ from h, I_theta, I_gamma (12)-(15), and the
-        static torques of the stance on both wheels."""
-        dyn = self.estimator.dyn
-        pend = dyn.pendulum()
+    def _schedule(self) -> None:
+        """Every `schedule_period` cycles: K~ from h, I_theta, I_gamma (12)-(15)."""
+        pend = self._pendulum
         self.h_m, self.I_theta = pend.h_m, pend.I_theta_kgm2
         self.K = self.schedule.update(pend.h_m, pend.I_theta_kgm2, pend.I_gamma_kgm2)
-        self._tau_body = dyn.support_torques(self._feet)[0]
+
+    def _support(self) -> None:
+        """Every `schedule_period` cycles, between gain updates (to spread the work):
+        the static torques of the stance on both wheels."""
+        self._tau_body = self.estimator.dyn.support_torques(self._feet)[0]
 
     # -- the loop -------------------------------------------------------------------
 
@@ -202,38 +223,45 @@ class BalanceController:
             self.start(observation)
         c, dt = self.config, self.dt
         x = self.estimator.update(observation)
-        if command.com_height_m is not None and command.com_height_m != self.h_target:
+        if command.com_height_m is not None and command.com_height_m != self._h_asked:
+            self._h_asked = command.com_height_m
             self._set_height(observation.time_s, command.com_height_m)
+        # The schedule's work is spread over the five cycles between gain updates.
         self._cycle += 1
-        if self._cycle % c.schedule_period == 0:
-            self._schedule(observation)
+        phase = self._cycle % c.schedule_period
+        if phase == 0:
+            self._pendulum = self.estimator.dyn.pendulum()
+        elif phase == 1:
+            self._schedule()
+        elif phase == 3:
+            self._support()
         theta_ref, dtheta_ref, dphi_s, u_s = self.reference.step(command.v_mps, self.h_m,
                                                                  self.I_theta)
         self.yaw_rate_ref = _toward(self.yaw_rate_ref, command.yaw_rate_radps,
                                     c.yaw_accel_max_radps2 * dt)
         turn = self.yaw_rate_ref * self.half_track / self.R
-        dphi_ref = np.array([dphi_s - turn, dphi_s + turn])
-        self.phi_ref += dphi_ref * dt
-        phi = np.array([x[IDX["phi_left_rad"]], x[IDX["phi_right_rad"]]])
-        # Saturate the position error by dragging the reference along.
-        err = np.clip(phi - self.phi_ref, -c.wheel_error_max_rad, c.wheel_error_max_rad)
-        self.phi_ref = phi - err
-        e = np.array([x[IDX["theta_rad"]] - theta_ref, err[0], err[1],
-                      x[IDX["theta_dot_radps"]] - dtheta_ref,
-                      x[IDX["phi_dot_left_radps"]] - dphi_ref[0],
-                      x[IDX["phi_dot_right_radps"]] - dphi_ref[1]])
-        u = 0.5 * u_s - self.K @ e  # (15), about the reference trajectory
+        # Wheel-angle references advance at the reference rates; the error the LQR sees
+        # is saturated by dragging the reference along.
+        e = self._error
+        lim = c.wheel_error_max_rad
+        for k, (dphi_k, phi_i, rate_i) in enumerate(
+                ((dphi_s - turn, _PHI_L, _RATE_L), (dphi_s + turn, _PHI_R, _RATE_R))):
+            err = min(max(x[phi_i] - (self.phi_ref[k] + dphi_k * dt), -lim), lim)
+            self.phi_ref[k] = x[phi_i] - err
+            e[1 + k] = err
+            e[4 + k] = x[rate_i] - dphi_k
+        e[0] = x[_THETA] - theta_ref
+        e[3] = x[_THETA_DOT] - dtheta_ref
+        u = self.K @ e
+        cmd = self.command
+        cmd.tau_ff[:] = self._tau_body
+        # (15) about the reference trajectory, with its feed-forward torque.
+        cmd.tau_ff[_WHEEL_L] = 0.5 * u_s - u[0]
+        cmd.tau_ff[_WHEEL_R] = 0.5 * u_s - u[1]
         # Body motion: the stance of the moving height reference.
         h_prev = self.h_ref
         self.h_ref = _toward(self.h_ref, self.h_target, c.height_rate_mps * dt)
-        q_ref, dq_dh = self.stances(self.h_ref)
-        cmd = self.command
-        cmd.q_ref = q_ref
-        cmd.dq_ref = dq_dh * ((self.h_ref - h_prev) / dt)
-        cmd.tau_ff = self._tau_body.copy()
-        cmd.tau_ff[list(WHEELS)] = u
-        cmd.q_ref[list(WHEELS)] = 0.0
-        cmd.dq_ref[list(WHEELS)] = 0.0
+        self.stances.write(self.h_ref, (self.h_ref - h_prev) / dt, cmd.q_ref, cmd.dq_ref)
         return cmd
 
     def falling(self) -> bool:

@@ -53,14 +53,15 @@ class Estimator:
         x[0] = atan2(p[0], p[2])
         x[1] = (p[2] * v[0] - p[0] * v[2]) / (p[0] ** 2 + p[2] ** 2)
         d = dyn.data
+        Rw = dyn.R_w
         for k, qi in enumerate(WHEELS):
             # The wheel's angular velocity about its own axle (local y) is its absolute
-            # spin; its absolute angle is the encoder plus the calf's pitch.
-            Rc = dyn.R_w.T @ d.oMi[self._knees[k]].rotation
-            x[8 + k] = obs.q[qi] + atan2(Rc[0, 2], Rc[2, 2])
+            # spin; its absolute angle is the encoder plus the calf's pitch about the
+            # axle, atan2 of the Sigma_w x and z components of the calf's z axis.
+            Rc = d.oMi[self._knees[k]].rotation
+            x[8 + k] = obs.q[qi] + atan2(Rw[0, 0] * Rc[0, 2] + Rw[1, 0] * Rc[1, 2], Rc[2, 2])
             x[10 + k] = d.v[dyn.wheel_joint_ids[k]].angular[1]
         x[6] = self.wheel_radius * 0.5 * (x[10] + x[11])
         # Yaw rate: the world-vertical component of the torso angular velocity.
-        R_torso = d.oMi[1].rotation
-        x[7] = float(R_torso[2] @ obs.imu_gyro_radps)
+        x[7] = float(d.oMi[1].rotation[2] @ obs.imu_gyro_radps)
         return x

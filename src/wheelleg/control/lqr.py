@@ -57,11 +57,30 @@ class LqrWeights:
     """Weight on each wheel rate error [1/(rad/s)^2] (4 rad/s: 0.5 m/s)."""
     torque: float = 1.0 / 16.0**2
     """Weight on each motor torque [1/(N m)^2] (16 N m: 40 % of the hub motor's peak)."""
+    heading: float = 1.0 / 0.1**2
+    """Weight on the heading error [1/rad^2] (0.1 rad). The tyres scrub when the robot
+    turns, so yaw needs a stiffer hold than the weak wheel-angle weight gives."""
+    heading_rate: float = 1.0 / 0.3**2
+    """Weight on the yaw-rate error [1/(rad/s)^2] (0.3 rad/s)."""
+    yaw_lever: float = DEFAULT.geometry.wheel_distance / (2 * DEFAULT.geometry.wheel_radius)
+    """phi_d per radian of heading, L_3 / (2 R_w) [-]: heading = 2 R_w phi_d / L_3."""
+
+    def _wheel_weights(self) -> tuple[float, float, float, float]:
+        """Weights of the mean (s) and half-difference (d) wheel angle and rate:
+        x'Qx carries 2 w_s phi_s^2 + 2 w_d phi_d^2 and the same for the rates."""
+        lever2 = self.yaw_lever**2
+        return (self.wheel_angle, self.wheel_rate,
+                self.wheel_angle + self.heading / (2 * lever2),
+                self.wheel_rate + self.heading_rate / (2 * lever2))
 
     def q_matrix(self) -> np.ndarray:
-        """Q of (8), (6, 6), for x = [theta, phi_L, phi_R, dtheta, dphi_L, dphi_R]."""
-        return np.diag([self.theta, self.wheel_angle, self.wheel_angle,
-                        self.theta_rate, self.wheel_rate, self.wheel_rate])
+        """Q of (8), (6, 6), for x = [theta, phi_L, phi_R, dtheta, dphi_L, dphi_R]: the
+        wheel blocks couple left and right so that heading is weighted on its own."""
+        ws, wsr, wd, wdr = self._wheel_weights()
+        Q = np.diag([self.theta, 0.0, 0.0, self.theta_rate, 0.0, 0.0])
+        for i, (s, d) in ((1, (ws, wd)), (4, (wsr, wdr))):
+            Q[i:i + 2, i:i + 2] = 0.5 * np.array([[s + d, s - d], [s - d, s + d]])
+        return Q
 
     def r_matrix(self) -> np.ndarray:
         """R of (8), (2, 2), for u = [M_L, M_R]."""
@@ -71,12 +90,13 @@ class LqrWeights:
         """Q (4, 4) and R (scalar) of the pitch block, z_p = [theta, phi_s, dtheta,
         dphi_s], u_s = M_L + M_R: x'Qx = z_p'Q_p z_p + z_y'Q_y z_y since
         phi_L^2 + phi_R^2 = 2 (phi_s^2 + phi_d^2), u'Ru = (u_s^2 + u_d^2) R / 2."""
-        return (np.diag([self.theta, 2.0 * self.wheel_angle, self.theta_rate,
-                         2.0 * self.wheel_rate]), 0.5 * self.torque)
+        ws, wsr, _, _ = self._wheel_weights()
+        return np.diag([self.theta, 2.0 * ws, self.theta_rate, 2.0 * wsr]), 0.5 * self.torque
 
     def yaw(self) -> tuple[np.ndarray, float]:
         """Q (2, 2) and R (scalar) of the yaw block, z_y = [phi_d, dphi_d], u_d = M_R - M_L."""
-        return np.diag([2.0 * self.wheel_angle, 2.0 * self.wheel_rate]), 0.5 * self.torque
+        _, _, wd, wdr = self._wheel_weights()
+        return np.diag([2.0 * wd, 2.0 * wdr]), 0.5 * self.torque
 
 
 DEFAULT_WEIGHTS = LqrWeights()

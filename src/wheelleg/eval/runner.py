@@ -166,9 +166,11 @@ def _simulate(scenario: Scenario, out_dir: Path, seed: int, events: EventLog, vi
             cmd = supervisor.step(obs, op)
             cycle_ns[k] = time.perf_counter_ns() - t0
             sim.apply(cmd)
-            sim.step()
+            # One row: the state at t, what the controller made of it, the torque for
+            # the next period.
             telemetry.capture(mode_index[supervisor.mode], op.v_mps, op.yaw_rate_radps,
                               supervisor.estimate)
+            sim.step()
             if supervisor.events:
                 for e in supervisor.events:
                     events.write(e)

@@ -75,7 +75,8 @@ class TelemetryWriter:
 
     def capture(self, mode_index: int, v_cmd: float, yaw_rate_cmd: float,
                 estimate: np.ndarray) -> None:
-        """Record this cycle: the state after the physics step, the torque of the step."""
+        """Record this cycle before the physics step: the state at its time, the
+        estimate made from it and the torque applied from it."""
         d = self.sim.data
         i = self._row
         self._scalars[i] = (d.time, mode_index, v_cmd, yaw_rate_cmd)

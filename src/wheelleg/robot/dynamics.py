@@ -118,7 +118,8 @@ class Dynamics:
         self._R_w = np.eye(3)
         self._origin = np.zeros(3)
         self._com = np.zeros(3)
-        self._J = np.zeros((3, len(self._columns)))
+        self._com_velocity = np.zeros(3)
+        self._jacobians = False
 
     def configuration(self, imu_quat_wxyz: np.ndarray, q_act: np.ndarray) -> np.ndarray:
         """Pinocchio configuration with the torso at the origin [m] and the given attitude."""
@@ -134,8 +135,8 @@ class Dynamics:
         velocities, the torso angular velocity in the torso frame [rad/s] and joint
         velocities [rad/s] (`wheelleg.robot.joints` order).
 
-        Runs in every control cycle: one kinematics pass, then the body CoM and its
-        Jacobian in Sigma_w are cached for the accessors.
+        Runs in every control cycle: one kinematics pass (with velocities) gives the
+        body CoM and its velocity in Sigma_w; Jacobians are computed only when asked.
         """
         q, v = self.q, self.v
         w, x, y, z = imu_quat_wxyz
@@ -144,26 +145,27 @@ class Dynamics:
         v[3:6] = 0.0 if gyro_radps is None else gyro_radps
         v[self.v_index] = 0.0 if dq_act is None else dq_act
         m, d = self.model, self.data
-        pin.forwardKinematics(m, d, q, v)
-        pin.computeJointJacobians(m, d)
-        pin.jacobianCenterOfMass(m, d, False)
+        pin.centerOfMass(m, d, q, v)
         jL, jR = self.wheel_joint_ids
         pL, pR = d.oMi[jL].translation, d.oMi[jR].translation
+        frame = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+        vLR = pin.getVelocity(m, d, jL, frame).linear + pin.getVelocity(m, d, jR, frame).linear
         self._origin = 0.5 * (pL + pR)
         ax, ay = pL[0] - pR[0], pL[1] - pR[1]
         n = (ax * ax + ay * ay) ** 0.5
         cy, sy = ay / n, -ax / n
         # Columns x, y, z of Sigma_w: x = y cross z is (y_y, -y_x, 0).
         self._R_w = np.array(((cy, -sy, 0.0), (sy, cy, 0.0), (0.0, 0.0, 1.0)))
-        mw = 0.5 * self.wheel_mass_kg
-        c = (self.total_mass_kg * d.com[0] - mw * (pL + pR)) / self.body_mass_kg
-        self._com = self._R_w.T @ (c - self._origin)
-        frame = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
-        JL = pin.getJointJacobian(m, d, jL, frame)[:3, self._columns]
-        JR = pin.getJointJacobian(m, d, jR, frame)[:3, self._columns]
-        J = (self.total_mass_kg / self.body_mass_kg) * d.Jcom[:, self._columns]
-        J -= (mw / self.body_mass_kg + 0.5) * (JL + JR)
-        self._J = self._R_w.T @ J
+        mw, M, Mb = 0.5 * self.wheel_mass_kg, self.total_mass_kg, self.body_mass_kg
+        self._com = self._R_w.T @ ((M * d.com[0] - mw * (pL + pR)) / Mb - self._origin)
+        self._com_velocity = self._R_w.T @ ((M * d.vcom[0] - mw * vLR) / Mb - 0.5 * vLR)
+        self._jacobians = False
+
+    def _compute_jacobians(self) -> None:
+        if not self._jacobians:
+            pin.computeJointJacobians(self.model, self.data, self.q)
+            pin.jacobianCenterOfMass(self.model, self.data, False)
+            self._jacobians = True
 
     @property
     def R_w(self) -> np.ndarray:
@@ -183,11 +185,18 @@ class Dynamics:
         (3, 3 + 14): columns are the torso angular velocity (torso frame) then the
         actuated joint velocities. Base translation does not move the relative CoM; the
         turning of Sigma_w itself (a yaw of the axle) is not included."""
-        return self._J
+        self._compute_jacobians()
+        m, d = self.model, self.data
+        frame = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+        jL, jR = self.wheel_joint_ids
+        JLR = pin.getJointJacobian(m, d, jL, frame)[:3] + pin.getJointJacobian(m, d, jR, frame)[:3]
+        mw, M, Mb = 0.5 * self.wheel_mass_kg, self.total_mass_kg, self.body_mass_kg
+        J = (M * d.Jcom - mw * JLR) / Mb - 0.5 * JLR
+        return self._R_w.T @ J[:, self._columns]
 
     def body_com_velocity(self) -> np.ndarray:
         """Velocity of the body CoM relative to the axle midpoint, Sigma_w axes [m/s]."""
-        return self._J @ self.v[self._columns]
+        return self._com_velocity
 
     def pendulum(self) -> Pendulum:
         """h, I_theta, I_gamma of the current posture, by (12)-(14)."""
@@ -216,6 +225,7 @@ class Dynamics:
         Needs `update` with the attitude.
         """
         m, d = self.model, self.data
+        self._compute_jacobians()
         g = pin.computeGeneralizedGravity(m, d, self.q)
         frame = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
         # A foot touches the ground straight below its joint axis (a wheel's axle, the
@@ -223,8 +233,10 @@ class Dynamics:
         # Jacobian's z row serves for the contact point.
         Jz = np.asarray([pin.getJointJacobian(m, d, m.getJointId(foot), frame)[2]
                          for foot in feet])
-        # Base rows: 6 equations, of which z force, roll and pitch moment carry gravity.
-        f = np.linalg.lstsq(Jz[:, :6].T, g[:6], rcond=None)[0]
+        # Base rows: 6 equations, of which z force, roll and pitch moment carry gravity;
+        # least squares by the normal equations (a few feet: a tiny solve).
+        Jb = Jz[:, :6]
+        f = np.linalg.solve(Jb @ Jb.T, Jb @ g[:6])
         tau = g - Jz.T @ f
         return tau[self.v_index], f
 
