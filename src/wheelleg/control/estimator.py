@@ -5,6 +5,10 @@ the body CoM and its velocity in Sigma_w, the CoM tilt theta (paper, Section 3.1
 angle of the CoM from the z axis about the wheel axis) and its rate, the absolute
 angles and rates of the wheels (encoder plus the calf's own pitch), the forward speed
 R_w * (wheel spin) and the yaw rate. Nothing here reads simulator ground truth.
+
+Rates (gyro, joint velocities) pass a first-order low-pass before use: differentiated
+encoders are noisy, and the LQR's rate gains would turn that noise into torque. Angles
+are used as measured.
 """
 
 from __future__ import annotations
@@ -27,7 +31,14 @@ IDX = {name: i for i, name in enumerate(ESTIMATE_FIELDS)}
 class Estimator:
     """x_hat from one `Observation` per cycle."""
 
-    def __init__(self, dynamics: Dynamics) -> None:
+    def __init__(self, dynamics: Dynamics, rate_cutoff_hz: float = 40.0,
+                 dt_s: float = 0.001) -> None:
+        """`rate_cutoff_hz` [Hz]: corner of the rate low-pass, well above the balance
+        loop's fastest pole (~8 Hz); `dt_s` [s]: the control period."""
+        tau = 1.0 / (2 * np.pi * rate_cutoff_hz)
+        self._alpha = dt_s / (tau + dt_s)
+        self._gyro: np.ndarray | None = None
+        self._dq: np.ndarray | None = None
         self.dyn = dynamics
         self.wheel_radius = dynamics.params.geometry.wheel_radius
         self.x = np.zeros(len(ESTIMATE_FIELDS))
@@ -44,8 +55,13 @@ class Estimator:
         if obs is self._last:
             return self.x
         self._last = obs
+        if self._gyro is None:
+            self._gyro, self._dq = obs.imu_gyro_radps.copy(), obs.dq.copy()
+        else:
+            self._gyro += self._alpha * (obs.imu_gyro_radps - self._gyro)
+            self._dq += self._alpha * (obs.dq - self._dq)
         dyn = self.dyn
-        dyn.update(obs.imu_quat, obs.q, obs.imu_gyro_radps, obs.dq)
+        dyn.update(obs.imu_quat, obs.q, self._gyro, self._dq)
         p = dyn.body_com()
         v = dyn.body_com_velocity()
         x = self.x
@@ -63,5 +79,5 @@ class Estimator:
             x[10 + k] = d.v[dyn.wheel_joint_ids[k]].angular[1]
         x[6] = self.wheel_radius * 0.5 * (x[10] + x[11])
         # Yaw rate: the world-vertical component of the torso angular velocity.
-        x[7] = float(d.oMi[1].rotation[2] @ obs.imu_gyro_radps)
+        x[7] = float(d.oMi[1].rotation[2] @ self._gyro)
         return x
