@@ -151,3 +151,18 @@ def test_list_shows_builtins(capsys):
     for name in names:
         builtin = Path(__file__).parents[1] / "src/wheelleg/scenarios/builtin"
         assert (builtin / f"{name}.yaml").exists()
+
+
+def test_video_is_rendered_headless(tmp_path):
+    import imageio.v3 as iio
+
+    path = tmp_path / "short.yaml"
+    path.write_text(VALID.replace("0.2", "0.5"))
+    out = tmp_path / "run"
+    env = {**os.environ, "MUJOCO_GL": "egl"}
+    proc = subprocess.run([sys.executable, "-m", "wheelleg.cli", "run", str(path), "--out",
+                           str(out), "--video"], env=env, capture_output=True, text=True)
+    assert proc.returncode in (0, 1), proc.stderr
+    frames = iio.imread(out / "video.mp4")
+    assert frames.shape[0] == 16 and frames.shape[1:] == (480, 640, 3)  # 30 fps for 0.5 s
+    assert frames[-1].std() > 10  # a rendered scene, not a blank frame

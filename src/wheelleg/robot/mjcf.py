@@ -132,11 +132,17 @@ def _add_sensors(spec: mujoco.MjSpec, params: RobotParams) -> None:
 
 
 def add_ground(spec: mujoco.MjSpec, friction: float = 1.0) -> None:
-    """A flat floor at z = 0 with sliding friction `friction` [-], and lights."""
+    """A flat floor at z = 0 with sliding friction `friction` [-], and lights. The
+    floor is checkered in 0.5 m squares, so that motion shows in a video."""
+    spec.add_texture(name="checker", type=mujoco.mjtTexture.mjTEXTURE_2D,
+                     builtin=mujoco.mjtBuiltin.mjBUILTIN_CHECKER, width=256, height=256,
+                     rgb1=(0.45, 0.5, 0.55), rgb2=(0.6, 0.65, 0.7))
+    floor = spec.add_material(name="floor", texrepeat=(1.0, 1.0), texuniform=True)
+    floor.textures[mujoco.mjtTextureRole.mjTEXROLE_RGB] = "checker"
     spec.worldbody.add_geom(
         name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=(0.0, 0.0, 0.05),
         friction=(friction, 0.005, 0.0001), contype=0, conaffinity=WORLD_CONAFFINITY,
-        rgba=(0.55, 0.6, 0.65, 1.0),
+        material="floor",
     )
     spec.worldbody.add_light(name="sun", pos=(0.0, 0.0, 6.0), dir=(0.0, 0.3, -1.0),
                              type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL)

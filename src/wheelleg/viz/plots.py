@@ -19,28 +19,44 @@ def _save(fig, path: Path) -> None:
     plt.close(fig)
 
 
-def plot_state(tel: dict[str, np.ndarray], path: Path, title: str) -> None:
-    """Velocity and tilt (Figure 12's layout) and the CoM in Sigma_w (Figures 15/18/20)."""
+def _panel(ax, t, series, ylabel: str) -> None:
+    for values, label, style in series:
+        ax.plot(t, values, style, label=label, alpha=0.6 if label == "estimated" else 1.0)
+    ax.set_ylabel(ylabel)
+    ax.grid(alpha=0.3)
+    ax.legend(loc="best", fontsize=8)
+
+
+def plot_velocity_tilt(tel: dict[str, np.ndarray], path: Path, title: str) -> None:
+    """Figure 12's layout: forward velocity and the tilt theta, plus the yaw rate."""
+    t = tel["time_s"]
+    fig, ax = plt.subplots(3, 1, figsize=(8, 7), sharex=True)
+    _panel(ax[0], t, [(tel["v_cmd_mps"], "commanded", "k--"), (tel["v_mps"], "truth", "-"),
+                      (tel["est_v_mps"], "estimated", "-")], "v [m/s]")
+    _panel(ax[1], t, [(np.degrees(tel["theta_rad"]), "truth", "-"),
+                      (np.degrees(tel["est_theta_rad"]), "estimated", "-")], "θ [deg]")
+    _panel(ax[2], t, [(tel["yaw_rate_cmd_radps"], "commanded", "k--"),
+                      (tel["yaw_rate_radps"], "truth", "-"),
+                      (tel["est_yaw_rate_radps"], "estimated", "-")], "yaw rate [rad/s]")
+    ax[2].set_xlabel("time [s]")
+    ax[0].set_title(title, fontsize=9)
+    _save(fig, path)
+
+
+def plot_com(tel: dict[str, np.ndarray], path: Path, title: str) -> None:
+    """Figures 15, 18 and 20's layout: the body CoM in Sigma_w and its velocity."""
     t = tel["time_s"]
     fig, ax = plt.subplots(4, 1, figsize=(8, 9), sharex=True)
-    ax[0].plot(t, tel["v_cmd_mps"], "k--", label="commanded")
-    ax[0].plot(t, tel["v_mps"], label="measured (truth)")
-    ax[0].plot(t, tel["est_v_mps"], alpha=0.6, label="estimated")
-    ax[0].set_ylabel("v [m/s]")
-    ax[1].plot(t, np.degrees(tel["theta_rad"]), label="truth")
-    ax[1].plot(t, np.degrees(tel["est_theta_rad"]), alpha=0.6, label="estimated")
-    ax[1].set_ylabel("θ [deg]")
-    ax[2].plot(t, 1e3 * tel["com_x_m"], label="truth")
-    ax[2].plot(t, 1e3 * tel["est_com_x_m"], alpha=0.6, label="estimated")
-    ax[2].set_ylabel("P_CoM x [mm]")
-    ax[3].plot(t, tel["com_z_m"], label="truth")
-    ax[3].plot(t, tel["est_com_z_m"], alpha=0.6, label="estimated")
-    ax[3].set_ylabel("P_CoM z [m]")
+    _panel(ax[0], t, [(1e3 * tel["com_x_m"], "truth", "-"),
+                      (1e3 * tel["est_com_x_m"], "estimated", "-")], "P_CoM x [mm]")
+    _panel(ax[1], t, [(tel["com_z_m"], "truth", "-"),
+                      (tel["est_com_z_m"], "estimated", "-")], "P_CoM z [m]")
+    _panel(ax[2], t, [(tel["com_vx_mps"], "truth", "-"),
+                      (tel["est_com_vx_mps"], "estimated", "-")], "v_x [m/s]")
+    _panel(ax[3], t, [(tel["com_vz_mps"], "truth", "-"),
+                      (tel["est_com_vz_mps"], "estimated", "-")], "v_z [m/s]")
     ax[3].set_xlabel("time [s]")
-    for a in ax:
-        a.grid(alpha=0.3)
-        a.legend(loc="best", fontsize=8)
-    ax[0].set_title(title)
+    ax[0].set_title(title, fontsize=9)
     _save(fig, path)
 
 
@@ -65,5 +81,7 @@ def plot_joints(tel: dict[str, np.ndarray], path: Path) -> None:
 def plot_run(tel: dict[str, np.ndarray], out: Path, scenario) -> None:
     """Every figure of a run into `out`."""
     out.mkdir(parents=True, exist_ok=True)
-    plot_state(tel, out / "state.png", f"{scenario.name}: {scenario.description}")
+    title = f"{scenario.name}: {scenario.description}"
+    plot_velocity_tilt(tel, out / "velocity_tilt.png", title)
+    plot_com(tel, out / "com.png", title)
     plot_joints(tel, out / "joints.png")
