@@ -234,9 +234,8 @@ class Dynamics:
         Jz = np.asarray([pin.getJointJacobian(m, d, m.getJointId(foot), frame)[2]
                          for foot in feet])
         # Base rows: 6 equations, of which z force, roll and pitch moment carry gravity;
-        # least squares by the normal equations (a few feet: a tiny solve).
-        Jb = Jz[:, :6]
-        f = np.linalg.solve(Jb @ Jb.T, Jb @ g[:6])
+        # four feet or more are statically indeterminate: the least-norm distribution.
+        f = np.linalg.lstsq(Jz[:, :6].T, g[:6], rcond=None)[0]
         tau = g - Jz.T @ f
         return tau[self.v_index], f
 

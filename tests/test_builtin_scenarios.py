@@ -1,0 +1,36 @@
+"""The foundation's built-in scenarios, run whole, judged on physics."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from wheelleg.eval.runner import run_scenario
+from wheelleg.eval.telemetry import read_telemetry
+from wheelleg.scenarios import load_scenario
+
+
+def test_passive_fall_falls_with_the_pitch_diverging(tmp_path):
+    result = run_scenario(load_scenario("passive_fall"), tmp_path, plots=False)
+    m = result.metrics
+    assert m["completed"] and m["success"] and m["fell"]
+    tel = read_telemetry(tmp_path / "telemetry.parquet")
+    theta = np.abs(tel["theta_rad"])
+    t = tel["time_s"]
+    # Tipping from 2 degrees, the tilt grows and keeps growing until the robot is down.
+    assert theta[t < 0.05].max() < 0.05
+    assert theta[t < m["fall_time_s"]].max() > 0.3
+    assert np.all(np.diff(theta[t < 0.25]) > 0)
+
+
+def test_crawl_rest_stays_put_on_its_four_wheels(tmp_path):
+    result = run_scenario(load_scenario("crawl_rest"), tmp_path, plots=False)
+    m = result.metrics
+    assert m["completed"] and m["success"]
+    assert not m["fell"] and m["body_contacts"] == 0
+    assert m["drift_m"] < 0.01
+    assert m["support_margin_min_m"] > 0.05
+    tel = read_telemetry(tmp_path / "telemetry.parquet")
+    touching = {f for f in ("left_wheel", "right_wheel", "left_wrist_wheel", "right_wrist_wheel",
+                            "left_knee", "right_knee") if (tel[f"foot_{f}_z_m"] < 5e-3).any()}
+    assert touching == {"left_wheel", "right_wheel", "left_wrist_wheel", "right_wrist_wheel"}
+    assert tel["contacts_knee"].max() == 0
