@@ -3,7 +3,7 @@
 PY ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
-DEMO ?= crawl_rest
+DEMO ?= balance_drive
 
 .PHONY: demo test lint bench clean
 

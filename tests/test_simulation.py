@@ -116,3 +116,23 @@ def test_curved_tunnel_exit_is_where_the_arc_ends():
     end = exit_pose(sc.world.tunnels[0])
     assert (end.x, end.y) == pytest.approx((4.5, 3.5), abs=1e-9)
     assert end.yaw == pytest.approx(np.pi / 2)
+
+
+def test_ankle_force_sensors_and_accelerometer_feel_the_weight():
+    """Balanced at rest, the two ankles carry the body (all but the wheels) and the IMU
+    reads +g along the torso's z axis."""
+    from wheelleg.eval.runner import prepare
+
+    sc = scenario()
+    sc.robot.initial.mode = "balance"
+    sim, supervisor, timeline = prepare(sc)
+    for _ in range(500):
+        obs = sim.observe()
+        sim.apply(supervisor.step(obs, timeline.at(obs.time_s)))
+        sim.step()
+    obs = sim.observe()
+    body_weight = DEFAULT.masses.body_kg * 9.81
+    carried = np.linalg.norm(obs.ankle_force_n, axis=1)
+    assert carried.sum() == pytest.approx(body_weight, rel=0.02)
+    assert carried[0] == pytest.approx(carried[1], rel=0.02)
+    np.testing.assert_allclose(obs.imu_accel_mps2, [0.0, 0.0, 9.81], atol=0.05)
