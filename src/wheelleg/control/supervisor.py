@@ -12,9 +12,11 @@ from typing import Protocol
 import numpy as np
 
 from wheelleg.control.balance import BalanceController
+from wheelleg.control.crawl import CrawlController
 from wheelleg.control.estimator import Estimator
 from wheelleg.control.events import Event
 from wheelleg.control.joint_hold import JointHold, Passive, SafeDamping
+from wheelleg.control.path_follower import CrawlPath
 from wheelleg.control.posture import support_feet
 from wheelleg.control.types import Command, Mode, Observation, OperatorCommand, Request
 from wheelleg.robot.dynamics import Dynamics
@@ -30,6 +32,7 @@ TRANSITIONS: dict[Mode, dict[Request, Mode]] = {
     Mode.PASSIVE: {},
     Mode.HOLD: {},
     Mode.BALANCE: {},
+    Mode.CRAWL: {},
     Mode.SAFE: {},
 }
 WHY_NOT: dict[tuple[Mode, Request], str] = {
@@ -46,7 +49,8 @@ class Supervisor:
     """
 
     def __init__(self, initial_mode: Mode, pose: str, q_initial: np.ndarray,
-                 torso_pitch_rad: float, params: RobotParams = DEFAULT) -> None:
+                 torso_pitch_rad: float, params: RobotParams = DEFAULT,
+                 crawl_path: CrawlPath | None = None) -> None:
         self.params = params
         self.dynamics = Dynamics(params)
         self.estimator = Estimator(self.dynamics)
@@ -56,6 +60,7 @@ class Supervisor:
             Mode.PASSIVE: Passive(),
             Mode.HOLD: JointHold(q_initial, params, support=support, dynamics=self.dynamics),
             Mode.BALANCE: self.balance,
+            Mode.CRAWL: CrawlController(params, self.dynamics, crawl_path),
             Mode.SAFE: SafeDamping(params),
         }
         if initial_mode not in self.controllers:

@@ -45,6 +45,9 @@ def world_com_velocity(tel: dict[str, np.ndarray]) -> np.ndarray:
 def tracking_metrics(tel: dict[str, np.ndarray], scenario) -> dict[str, Any]:
     """Experiment 5.1: velocity and yaw-rate tracking, top speed held."""
     t, entries = tel["time_s"], scenario.operator.timeline
+    if len(t) < 2:
+        return {"v_rmse_mps": None, "yaw_rate_rmse_radps": None, "top_speed_mps": None,
+                "v_max_mps": None}
     v_ok, yaw_ok = _settled(t, entries, "v_mps"), _settled(t, entries, "yaw_rate_radps")
     v, yaw_rate = tel["v_mps"], tel["yaw_rate_radps"]
     window = max(1, round(HOLD_S / float(np.median(np.diff(t)))))

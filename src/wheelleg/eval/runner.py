@@ -18,12 +18,14 @@ import numpy as np
 
 from wheelleg.control.events import Event
 from wheelleg.control.operator import Timeline
+from wheelleg.control.path_follower import CrawlPath
 from wheelleg.control.posture import initial_posture
 from wheelleg.control.supervisor import Supervisor
 from wheelleg.control.types import Mode
 from wheelleg.eval.balance_metrics import height_metrics, push_metrics, tracking_metrics
 from wheelleg.eval.metrics import generic_metrics
 from wheelleg.eval.telemetry import MODES, TelemetryWriter, read_telemetry
+from wheelleg.eval.tunnel_metrics import tunnel_metrics
 from wheelleg.robot.dynamics import Dynamics
 from wheelleg.scenarios.schema import Scenario
 from wheelleg.sim.simulation import Simulation
@@ -130,6 +132,8 @@ def scenario_metrics(tel: dict[str, np.ndarray], scenario: Scenario) -> dict[str
         out.update(height_metrics(tel, scenario))
     if scenario.disturbances.pushes:
         out.update(push_metrics(tel, scenario))
+    if scenario.world.tunnels:
+        out.update(tunnel_metrics(tel, scenario))
     return out
 
 
@@ -139,7 +143,8 @@ def prepare(scenario: Scenario, seed: int | None = None) -> tuple[Simulation, Su
     init = scenario.robot.initial
     q0, pitch0 = initial_posture(init.pose, Dynamics(), init.com_height_m, init.torso_height_m)
     sim.place(q0, pitch0 + radians(init.pitch_deg), init.x_m, init.y_m, radians(init.yaw_deg))
-    supervisor = Supervisor(Mode(init.mode), init.pose, q0, pitch0)
+    supervisor = Supervisor(Mode(init.mode), init.pose, q0, pitch0,
+                            crawl_path=CrawlPath.from_scenario(scenario))
     return sim, supervisor, Timeline(scenario.operator.timeline)
 
 

@@ -22,6 +22,7 @@ import pyarrow.parquet as pq
 from wheelleg.control.estimator import ESTIMATE_FIELDS
 from wheelleg.control.types import Mode
 from wheelleg.robot.joints import ACTUATED
+from wheelleg.sim.probes import GEOM_ROW, RobotGeoms, probe_columns
 from wheelleg.sim.simulation import BODY, FLOOR_HIT, KNEE, TUNNEL, Simulation
 
 MODES = [m.value for m in Mode]
@@ -68,6 +69,8 @@ class TelemetryWriter:
         self._sens = np.zeros((n, m.nsensordata))
         self._xpos = np.zeros((n, m.nbody, 3))
         self._com = np.zeros((n, 3))
+        self.geoms = RobotGeoms(m)
+        self._geom = np.zeros((n, self.geoms.n, GEOM_ROW))
         self._est = np.zeros((n, len(ESTIMATE_FIELDS)))
         self._row = 0
         self._part = 0
@@ -85,6 +88,7 @@ class TelemetryWriter:
         self._xpos[i] = d.xpos
         self._com[i] = d.subtree_com[1]
         self._est[i] = estimate
+        self.geoms.capture(d, self._geom[i])
         self._row = i + 1
         if self._row == CHUNK_ROWS:
             self.flush()
@@ -155,6 +159,7 @@ class TelemetryWriter:
             cols[f"wheel_speed_{side}_radps"] = dq[:, ACTUATED.index(f"{side}_wheel")].copy()
         for group in (BODY, KNEE, FLOOR_HIT, TUNNEL):
             cols[f"contacts_{group}"] = sens[:, sim.contact_slices[group]].sum(1)
+        cols.update(probe_columns(self.geoms, self._geom[:n], sim.scenario.world.tunnels))
         return cols
 
     def flush(self) -> None:

@@ -100,6 +100,13 @@ def exit_pose(tunnel) -> Pose2:
     return _walk(tunnel)[1]
 
 
+def tunnel_polyline(tunnel) -> np.ndarray:
+    """The tunnel's centreline as the chords its walls are built on, (N, 2) [m]."""
+    pieces = tunnel_pieces(tunnel)
+    end = exit_pose(tunnel)
+    return np.array([(p.start.x, p.start.y) for p in pieces] + [(end.x, end.y)])
+
+
 def polyline_distance(points: np.ndarray, xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Signed lateral distance (+ left) [m] and arc length [m] of each point `xy` (M, 2)
     from the polyline `points` (N, 2), by its nearest segment."""

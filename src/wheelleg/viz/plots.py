@@ -4,13 +4,11 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import matplotlib
-
-matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
 from wheelleg.robot.joints import ACTUATED
+from wheelleg.viz.tunnel_plots import plot_tunnels
 
 
 def _save(fig, path: Path) -> None:
@@ -85,3 +83,5 @@ def plot_run(tel: dict[str, np.ndarray], out: Path, scenario) -> None:
     plot_velocity_tilt(tel, out / "velocity_tilt.png", title)
     plot_com(tel, out / "com.png", title)
     plot_joints(tel, out / "joints.png")
+    if scenario.world.tunnels:
+        plot_tunnels(tel, scenario, out)
