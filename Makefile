@@ -10,7 +10,7 @@ DEMO ?= balance_drive
 $(BIN)/wheelleg: pyproject.toml
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet -e ".[dev]"
+	$(BIN)/python -m pip install --quiet -e ".[dev,ray]"
 	touch $@
 
 demo: $(BIN)/wheelleg

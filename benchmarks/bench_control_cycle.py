@@ -13,14 +13,14 @@ import os
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
-import argparse  # noqa: E402
-import time  # noqa: E402
-from collections import defaultdict  # noqa: E402
+import argparse
+import time
+from collections import defaultdict
 
-import numpy as np  # noqa: E402
+import numpy as np
 
-from wheelleg.eval.runner import prepare  # noqa: E402
-from wheelleg.scenarios import load_scenario  # noqa: E402
+from wheelleg.eval.runner import prepare
+from wheelleg.scenarios import load_scenario
 
 
 def cycles(name: str, seconds: float) -> dict[str, np.ndarray]:

@@ -72,15 +72,15 @@ def cmd_list(args: argparse.Namespace) -> int:
 
 
 def cmd_plot(args: argparse.Namespace) -> int:
+    from wheelleg.eval.runner import write_plots
     from wheelleg.eval.telemetry import read_telemetry
-    from wheelleg.viz.plots import plot_run
 
     run = Path(args.run_dir)
     metrics_path = run / "metrics.json"
     if not metrics_path.is_file():
         raise BadInput(f"{run}: not a run folder (no metrics.json)")
     scenario = _load(json.loads(metrics_path.read_text())["scenario"])
-    plot_run(read_telemetry(run / "telemetry.parquet"), run / "plots", scenario)
+    write_plots(read_telemetry(run / "telemetry.parquet"), run / "plots", scenario)
     print(f"plots written to {run / 'plots'}")
     return 0
 

@@ -13,7 +13,7 @@ class Event:
     t_s: float
     """Controller time [s]."""
     kind: str
-    """'mode', 'refused', 'warning' or 'fault'."""
+    """'mode', 'refused', 'info' (a controller's progress), 'warning' or 'fault'."""
     message: str
     """One line for a person."""
     data: dict[str, Any] = field(default_factory=dict)

@@ -7,6 +7,7 @@ from math import acos, sqrt
 import numpy as np
 
 from wheelleg.models.crawl_kinematics import crawl_posture
+from wheelleg.models.kneel import kneel_target
 from wheelleg.models.reachability import Unreachable
 from wheelleg.robot.dynamics import Dynamics
 from wheelleg.robot.joints import N_ACTUATED, arm, leg
@@ -89,4 +90,7 @@ def initial_posture(pose: str, dyn: Dynamics, com_height_m: float | None = None,
     if pose == "crawl":
         posture = crawl_posture(torso_height_m or DEFAULT_TORSO_HEIGHT_M, dyn.params)
         return np.asarray(posture.q_rad), np.pi / 2
+    if pose == "kneel":
+        solution = kneel_target(dyn.params)
+        return np.asarray(solution.q_rad), solution.torso_pitch_rad
     raise Unreachable(f"no starting posture {pose!r} yet")

@@ -16,6 +16,8 @@ from wheelleg.control.crawl import CrawlController
 from wheelleg.control.estimator import Estimator
 from wheelleg.control.events import Event
 from wheelleg.control.joint_hold import JointHold, Passive, SafeDamping
+from wheelleg.control.kneel import KneelController
+from wheelleg.control.motion_library import MotionPlayer, motion
 from wheelleg.control.path_follower import CrawlPath
 from wheelleg.control.posture import support_feet
 from wheelleg.control.types import Command, Mode, Observation, OperatorCommand, Request
@@ -31,12 +33,20 @@ class Controller(Protocol):
 TRANSITIONS: dict[Mode, dict[Request, Mode]] = {
     Mode.PASSIVE: {},
     Mode.HOLD: {},
-    Mode.BALANCE: {},
-    Mode.CRAWL: {},
+    Mode.BALANCE: {Request.KNEEL: Mode.KNEEL},
+    Mode.KNEEL: {Request.KNEEL_TO_CRAWL: Mode.KNEEL_TO_CRAWL, Request.CRAWL: Mode.KNEEL_TO_CRAWL},
+    Mode.CRAWL: {Request.CRAWL_TO_KNEEL: Mode.CRAWL_TO_KNEEL, Request.KNEEL: Mode.CRAWL_TO_KNEEL},
+    Mode.CRAWL_TO_KNEEL: {},
+    Mode.KNEEL_TO_CRAWL: {},
     Mode.SAFE: {},
 }
+HANDOVER: dict[Mode, Mode] = {Mode.CRAWL_TO_KNEEL: Mode.KNEEL, Mode.KNEEL_TO_CRAWL: Mode.CRAWL}
+"""Transitions that hand over by themselves once their controller is `done`."""
 WHY_NOT: dict[tuple[Mode, Request], str] = {
     (Mode.BALANCE, Request.STAND): "already balancing",
+    (Mode.BALANCE, Request.CRAWL): "kneel first",
+    (Mode.KNEEL, Request.STAND): "standing recovery is not implemented yet",
+    (Mode.CRAWL, Request.STAND): "standing recovery is not implemented yet",
 }
 """Reasons for refusals a person would ask about."""
 
@@ -56,11 +66,15 @@ class Supervisor:
         self.estimator = Estimator(self.dynamics)
         support = (support_feet(pose, params), torso_pitch_rad)
         self.balance = BalanceController(self.estimator)
+        self.kneel = KneelController(self.estimator, self.balance)
         self.controllers: dict[Mode, Controller] = {
             Mode.PASSIVE: Passive(),
             Mode.HOLD: JointHold(q_initial, params, support=support, dynamics=self.dynamics),
             Mode.BALANCE: self.balance,
             Mode.CRAWL: CrawlController(params, self.dynamics, crawl_path),
+            Mode.KNEEL: self.kneel,
+            Mode.CRAWL_TO_KNEEL: MotionPlayer(motion("crawl_to_kneel", params), self.estimator),
+            Mode.KNEEL_TO_CRAWL: MotionPlayer(motion("kneel_to_crawl", params), self.estimator),
             Mode.SAFE: SafeDamping(params),
         }
         if initial_mode not in self.controllers:
@@ -81,6 +95,10 @@ class Supervisor:
             self._switch(t, Mode.SAFE, "operator requested safe")
             return
         target = TRANSITIONS[self.mode].get(request)
+        if target is Mode.KNEEL_TO_CRAWL and not self.kneel.done:
+            self.events.append(Event(t, "refused", f"{request.value!r} refused: still kneeling "
+                                     "down", {"request": request.value, "mode": self.mode.value}))
+            return
         if target is None:
             why = WHY_NOT.get((self.mode, request), "no such transition from here")
             self.events.append(Event(t, "refused",
@@ -94,7 +112,11 @@ class Supervisor:
         if command.request is not None:
             self._request(t, command.request)
         self.estimator.update(observation)
-        if self.mode is Mode.BALANCE and self.balance.started and self.balance.falling():
+        if self.mode in HANDOVER and self.controllers[self.mode].done:
+            self._switch(t, HANDOVER[self.mode], f"{self.mode.value} done")
+        # A mode controller that can tell it has failed (balance, kneeling) says so.
+        falling = getattr(self.controllers[self.mode], "falling", None)
+        if not self._fresh and falling is not None and falling():
             theta = self.estimator.x[0]
             self._switch(t, Mode.SAFE, f"fall detected: CoM tilt {theta:.2f} rad", "fault")
         controller = self.controllers[self.mode]

@@ -53,11 +53,11 @@ def tracking_metrics(tel: dict[str, np.ndarray], scenario) -> dict[str, Any]:
     window = max(1, round(HOLD_S / float(np.median(np.diff(t)))))
     # Mean speed of the best 2 s window (a running mean by cumulative sums).
     csum = np.concatenate(([0.0], np.cumsum(v)))
-    held = (csum[window:] - csum[:-window]) / window if len(v) >= window else np.array([np.nan])
+    held = (csum[window:] - csum[:-window]) / window
     return {
         "v_rmse_mps": _rms((v - tel["v_cmd_mps"])[v_ok]),
         "yaw_rate_rmse_radps": _rms((yaw_rate - tel["yaw_rate_cmd_radps"])[yaw_ok]),
-        "top_speed_mps": float(np.nanmax(held)),
+        "top_speed_mps": float(held.max()) if held.size else None,
         "v_max_mps": float(v.max()),
     }
 

@@ -42,7 +42,7 @@ from pydantic import (
 from tqdm import tqdm
 
 from wheelleg.eval.runner import run_scenario
-from wheelleg.scenarios.loader import _describe, _UniqueKeyLoader, _yaml_problem, load_scenario
+from wheelleg.scenarios.loader import UniqueKeyLoader, describe_error, load_scenario, yaml_problem
 from wheelleg.scenarios.schema import (
     ROBOT_BODIES,
     KeyPathError,
@@ -57,10 +57,6 @@ Z_95 = 1.959963984540054
 
 BLAS_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
 """Environment variables that size the BLAS/OpenMP thread pools."""
-
-TIMING_METRICS = ("wall_time_s", "realtime_factor", "control_cycle_us_p50",
-                  "control_cycle_us_p99", "control_cycle_us_max")
-"""Trial columns that measure the machine, not the robot: they differ between runs."""
 
 
 class CampaignError(Exception):
@@ -207,7 +203,7 @@ def _validate_spec(data: Any, label: str) -> RandomizationSpec:
         return RandomizationSpec.model_validate(data)
     except ValidationError as e:
         errors = e.errors()
-        key, problem = _describe(errors[0])
+        key, problem = describe_error(errors[0])
         if len(errors) > 1:
             problem += f" (and {len(errors) - 1} more problem{'s' if len(errors) > 2 else ''})"
         raise CampaignError(": ".join(" ".join(p.split()) for p in (label, key, problem) if p)
@@ -231,9 +227,9 @@ def load_spec(path: str | Path) -> RandomizationSpec:
         reason = e.strerror if isinstance(e, OSError) else str(e)
         raise CampaignError(f"{label}: cannot read file ({reason})") from None
     try:
-        data = yaml.load(text, Loader=_UniqueKeyLoader)  # a SafeLoader: plain data only
+        data = yaml.load(text, Loader=UniqueKeyLoader)  # a SafeLoader: plain data only
     except yaml.YAMLError as e:
-        problem, where = _yaml_problem(e)
+        problem, where = yaml_problem(e)
         raise CampaignError(": ".join(p for p in (label, where, problem) if p)) from None
     return _validate_spec({} if data is None else data, label)
 
@@ -325,16 +321,16 @@ def make_trials(scenario: Scenario, spec: RandomizationSpec, n: int, seed: int) 
         sensors = _draw_group(spec.sensors, rng)
         pushes = None if spec.pushes is None else _draw_pushes(spec.pushes, scenario.duration_s,
                                                                rng)
-        base = scenario.model_copy(update={"seed": run_seed})
-        data = base.model_dump()
+        data = scenario.model_copy(update={"seed": run_seed}).model_dump()
         data["robot"]["perturbation"].update(perturbation)
         data["sensors"].update(sensors)
         data["disturbances"]["pushes"] += pushes or []
         try:
-            # model_copy(update=) does not validate: a bad draw is caught here.
+            # Validated whole (model_copy(update=) alone checks nothing): a bad draw
+            # fails here, before any trial runs.
             trial = Scenario.model_validate(data)
         except ValidationError as e:
-            key, problem = _describe(e.errors()[0])
+            key, problem = describe_error(e.errors()[0])
             raise CampaignError(f"trial {k}: the drawn scenario is invalid: {key}: {problem}"
                                 ) from None
         trials.append(Trial(k, run_seed, _columns(perturbation, sensors, pushes), trial))
@@ -516,7 +512,8 @@ def wilson_interval(successes: int, n: int, z: float = Z_95) -> tuple[float, flo
     denom = 1.0 + z * z / n
     centre = (p + z * z / (2 * n)) / denom
     half = z / denom * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n))
-    return max(0.0, centre - half), min(1.0, centre + half)
+    # Exact ends at 0 and n successes, where rounding would leave them off by 1e-17.
+    return (0.0 if successes == 0 else centre - half, 1.0 if successes == n else centre + half)
 
 
 def _scalar_metrics(metrics: dict[str, Any]) -> dict[str, Any]:

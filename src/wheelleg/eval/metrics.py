@@ -6,13 +6,12 @@ controllers' estimates), so that a controller cannot grade itself.
 
 from __future__ import annotations
 
-from itertools import pairwise
 from typing import Any
 
 import numpy as np
-from scipy.spatial import ConvexHull, QhullError
 
 from wheelleg.control.types import Mode
+from wheelleg.models.support import support_margin
 
 FALL_BASE_HEIGHT_M = 0.12
 """The hip-joint midpoint (the torso frame) below this height is a fall [m]: lying
@@ -28,28 +27,6 @@ def episodes(active: np.ndarray) -> int:
     """Number of rising edges of a boolean series (a contact that starts counts once)."""
     a = np.asarray(active, dtype=bool)
     return int(a[0]) + int(np.count_nonzero(a[1:] & ~a[:-1])) if a.size else 0
-
-
-def support_margin(points_xy: np.ndarray, p_xy: np.ndarray) -> float:
-    """Signed distance [m] from `p_xy` to the boundary of the convex hull of
-    `points_xy` (positive inside). Fewer than three points, or collinear ones, give
-    no area: the distance to the segment or point, negated."""
-    pts = np.unique(np.round(points_xy, 9), axis=0)
-    if len(pts) >= 3:
-        try:
-            hull = ConvexHull(pts)
-            # Qhull's facet equations: n . x + c <= 0 inside, n a unit normal.
-            return float(-(hull.equations[:, :2] @ p_xy + hull.equations[:, 2]).max())
-        except QhullError:
-            pass
-    if len(pts) == 0:
-        return -np.inf
-    d = [np.linalg.norm(p_xy - pts[0])]
-    for a, b in pairwise(pts):
-        ab = b - a
-        t = np.clip((p_xy - a) @ ab / (ab @ ab), 0.0, 1.0)
-        d.append(np.linalg.norm(p_xy - (a + t * ab)))
-    return -float(min(d))
 
 
 def kneeling(tel: dict[str, np.ndarray]) -> np.ndarray:

@@ -23,12 +23,15 @@ from wheelleg.control.posture import initial_posture
 from wheelleg.control.supervisor import Supervisor
 from wheelleg.control.types import Mode
 from wheelleg.eval.balance_metrics import height_metrics, push_metrics, tracking_metrics
-from wheelleg.eval.metrics import generic_metrics
+from wheelleg.eval.kneel_metrics import kneel_metrics, motion_metrics
+from wheelleg.eval.metrics import generic_metrics, support_margins
 from wheelleg.eval.telemetry import MODES, TelemetryWriter, read_telemetry
 from wheelleg.eval.tunnel_metrics import tunnel_metrics
+from wheelleg.models.kneel import stable_region
 from wheelleg.robot.dynamics import Dynamics
 from wheelleg.scenarios.schema import Scenario
-from wheelleg.sim.simulation import Simulation
+from wheelleg.sim.simulation import Simulation, true_params
+from wheelleg.viz.plots import plot_run, plot_support_margin
 
 
 @dataclass
@@ -115,10 +118,20 @@ def run_scenario(scenario: Scenario, out_dir: Path, seed: int | None = None,
         metrics["realtime_factor"] = metrics["sim_time_s"] / metrics["wall_time_s"]
     _write_json(out_dir / "metrics.json", metrics)
     if plots and (out_dir / "telemetry.parquet").exists() and "error" not in metrics:
-        from wheelleg.viz.plots import plot_run
-
-        plot_run(read_telemetry(out_dir / "telemetry.parquet"), out_dir / "plots", scenario)
+        write_plots(read_telemetry(out_dir / "telemetry.parquet"), out_dir / "plots", scenario)
     return RunResult(out_dir, metrics)
+
+
+def write_plots(tel: dict[str, np.ndarray], out: Path, scenario: Scenario) -> None:
+    """The run's figures, with what only evaluation knows: the true robot's kneeling
+    stable region, and the support margin over the contacts of the motion library."""
+    requests = {e.request for e in scenario.operator.timeline}
+    region = stable_region(true_params(scenario)) if "kneel" in requests else None
+    plot_run(tel, out, scenario, region)
+    if requests & {"crawl_to_kneel", "kneel_to_crawl"}:
+        every = 10
+        plot_support_margin(tel["time_s"][::every], support_margins(tel, every),
+                            out / "support_margin.png", scenario.name)
 
 
 def scenario_metrics(tel: dict[str, np.ndarray], scenario: Scenario) -> dict[str, Any]:
@@ -134,6 +147,11 @@ def scenario_metrics(tel: dict[str, np.ndarray], scenario: Scenario) -> dict[str
         out.update(push_metrics(tel, scenario))
     if scenario.world.tunnels:
         out.update(tunnel_metrics(tel, scenario))
+    requests = {e.request for e in entries}
+    if "kneel" in requests:
+        out.update(kneel_metrics(tel, scenario))
+    if requests & {"crawl_to_kneel", "kneel_to_crawl"}:
+        out.update(motion_metrics(tel, scenario))
     return out
 
 
@@ -190,6 +208,10 @@ def _simulate(scenario: Scenario, out_dir: Path, seed: int, events: EventLog, vi
                 if ahead > 0:
                     time.sleep(ahead)
             done = k + 1
+            if sim.diverged:
+                events.write(Event(sim.time_s, "fault", "simulation diverged: MuJoCo reset "
+                                   "an unsound state; the run stops here"))
+                break
             if stop["signal"]:
                 events.write(Event(sim.time_s, "warning", f"stopped by {stop['signal']}"))
                 break

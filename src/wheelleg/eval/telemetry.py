@@ -159,6 +159,9 @@ class TelemetryWriter:
             cols[f"wheel_speed_{side}_radps"] = dq[:, ACTUATED.index(f"{side}_wheel")].copy()
         for group in (BODY, KNEE, FLOOR_HIT, TUNNEL):
             cols[f"contacts_{group}"] = sens[:, sim.contact_slices[group]].sum(1)
+        # Contact forces come from the constraint solve of the step before the row's
+        # time: this column lags the others by one 1 ms cycle.
+        cols["knee_force_n"] = -sens[:, sim.knee_force_z].sum(1)
         cols.update(probe_columns(self.geoms, self._geom[:n], sim.scenario.world.tunnels))
         return cols
 

@@ -11,6 +11,7 @@ upright and negative once kneeling, where the knee lies below the axle.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 from math import asin, cos
 
 import numpy as np
@@ -193,3 +194,13 @@ def optimal_kneel_posture(params: RobotParams, initial_beta: np.ndarray,
         com_m=(float(com[0]), float(com[1])), stable_region_m=(p_min, p_max),
         objective_m=float(best.fun), height_drop_m=float(start[1] - com[1]),
         forward_travel_m=float(com[0] - start[0]))
+
+
+@lru_cache(maxsize=8)
+def kneel_target(params: RobotParams) -> KneelSolution:
+    """The optimal kneeling posture (27) of `params`, solved once per process (SLSQP
+    from a grid of starts takes about a second). The start posture of (26) only shifts
+    the objective, not its minimiser, so the upright, straight-legged one serves."""
+    model = ThreeLinkModel.from_params(params)
+    upright = np.array([0.0, 0.0, 0.0, model.balanced_calf_angle(0.0, 0.0)])
+    return optimal_kneel_posture(params, upright)

@@ -115,7 +115,8 @@ def polyline_distance(points: np.ndarray, xy: np.ndarray) -> tuple[np.ndarray, n
     seg_len = np.linalg.norm(ab, axis=1)
     cum = np.concatenate(([0.0], np.cumsum(seg_len)))
     ap = xy[:, None, :] - a[None]
-    t = np.clip((ap * ab[None]).sum(-1) / (seg_len**2)[None], 0.0, 1.0)
+    # A zero-length segment (repeated point) projects everything onto its start.
+    t = np.clip((ap * ab[None]).sum(-1) / np.maximum(seg_len**2, 1e-18)[None], 0.0, 1.0)
     nearest = a[None] + t[..., None] * ab[None]
     d = np.linalg.norm(xy[:, None, :] - nearest, axis=-1)
     k = d.argmin(axis=1)

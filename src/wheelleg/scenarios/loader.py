@@ -68,13 +68,13 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
         return Scenario.model_validate({**data, "name": path.stem, "source": str(path)})
     except ValidationError as e:
         errors = e.errors()
-        key, problem = _describe(errors[0])
+        key, problem = describe_error(errors[0])
         if len(errors) > 1:
             problem += f" (and {len(errors) - 1} more problem{'s' if len(errors) > 2 else ''})"
         raise ScenarioError(label, problem, key) from None
 
 
-class _UniqueKeyLoader(yaml.SafeLoader):
+class UniqueKeyLoader(yaml.SafeLoader):
     """yaml.SafeLoader that refuses duplicate keys, which it would silently overwrite."""
 
     def construct_mapping(self, node: yaml.MappingNode, deep: bool = False) -> dict[Any, Any]:
@@ -98,9 +98,9 @@ def _read_yaml(path: Path, label: str) -> dict[str, Any]:
         reason = e.strerror if isinstance(e, OSError) else str(e)
         raise ScenarioError(label, f"cannot read file ({reason})") from None
     try:
-        data = yaml.load(text, Loader=_UniqueKeyLoader)  # a SafeLoader: plain data only
+        data = yaml.load(text, Loader=UniqueKeyLoader)  # a SafeLoader: plain data only
     except yaml.YAMLError as e:
-        raise ScenarioError(label, *_yaml_problem(e)) from None
+        raise ScenarioError(label, *yaml_problem(e)) from None
     if data is None:
         raise ScenarioError(label, "file is empty (a scenario needs description and duration_s)")
     if not isinstance(data, dict):
@@ -110,7 +110,7 @@ def _read_yaml(path: Path, label: str) -> dict[str, Any]:
     return data
 
 
-def _yaml_problem(e: yaml.YAMLError) -> tuple[str, str]:
+def yaml_problem(e: yaml.YAMLError) -> tuple[str, str]:
     """(problem, location) of a YAML syntax error."""
     mark = getattr(e, "problem_mark", None)
     parts = [getattr(e, "context", None), getattr(e, "problem", None)]
@@ -139,7 +139,7 @@ _TYPE_NAMES = {
 }
 
 
-def _describe(error: ErrorDetails) -> tuple[str, str]:
+def describe_error(error: ErrorDetails) -> tuple[str, str]:
     """(key path, problem) of one pydantic error, in short lower-case words."""
     loc = tuple(error["loc"])
     kind = error["type"]

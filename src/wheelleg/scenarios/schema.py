@@ -267,15 +267,25 @@ class InitialState(StrictModel):
 class Perturbation(StrictModel):
     """How the simulated robot differs from the controllers' nominal model."""
 
-    mass_scale: PositiveFloat = Field(1.0, description="Factor on every link mass [-].")
+    # Bounds: a robot, not a different machine (and MuJoCo refuses vanishing masses).
+    mass_scale: float = Field(1.0, ge=0.5, le=2.0, description="Factor on every link mass [-].")
     com_offset_m: Vec3 = Field((0.0, 0.0, 0.0), description="Torso CoM offset, torso frame [m].")
-    link_length_scale: PositiveFloat = Field(1.0, description="Factor on link lengths [-].")
-    friction_scale: NonNegativeFloat = Field(
-        1.0, description="Factor on the robot's contact friction [-]."
+    link_length_scale: float = Field(
+        1.0, ge=0.8, le=1.25, description="Factor on link lengths [-]."
     )
-    torque_limit_scale: PositiveFloat = Field(
-        1.0, description="Factor on every motor torque limit [-]."
+    friction_scale: float = Field(
+        1.0, ge=0.0, le=5.0, description="Factor on the robot's contact friction [-]."
     )
+    torque_limit_scale: float = Field(
+        1.0, ge=0.1, le=5.0, description="Factor on every motor torque limit [-]."
+    )
+
+    @field_validator("com_offset_m")
+    @classmethod
+    def _inside_the_torso(cls, offset: tuple[float, float, float]) -> tuple[float, float, float]:
+        if max(abs(c) for c in offset) > 0.2:
+            raise KeyPathError((), f"must be within 0.2 m of the nominal CoM, got {offset}")
+        return offset
 
 
 class Robot(StrictModel):
@@ -383,9 +393,17 @@ class Push(StrictModel):
 
     t_s: NonNegativeFloat = Field(description="Start time [s].")
     body: str = Field("torso", description="Robot body pushed, one of ROBOT_BODIES.")
-    force_n: Vec3 = Field(description="Force, world frame [N].")
+    force_n: Vec3 = Field(description="Force, world frame [N]; each component within 1e5 N.")
     duration_s: PositiveFloat = Field(description="How long the force lasts [s].")
     point_m: Vec3 = Field((0.0, 0.0, 0.0), description="Point of application, body frame [m].")
+
+    @field_validator("force_n")
+    @classmethod
+    def _bounded(cls, force: tuple[float, float, float]) -> tuple[float, float, float]:
+        # A push is a disturbance, not a crash test: 1e5 N for 0.1 s is already 10 kN s.
+        if max(abs(c) for c in force) > 1e5:
+            raise KeyPathError((), f"components must be within 1e5 N, got {force}")
+        return force
 
     @field_validator("body")
     @classmethod

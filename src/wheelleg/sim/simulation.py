@@ -31,6 +31,8 @@ FLOOR_HIT = "floor_hit"
 """Torso, head or a limb (not a wheel or pad) on the floor: a fall."""
 TUNNEL = "tunnel"
 """Anything of the robot on a tunnel (walls or ceiling)."""
+KNEE_FORCE = "knee_force"
+"""Net force of each knee pad on the floor, world frame (3 values per pad)."""
 
 
 def true_params(scenario: Scenario, nominal: RobotParams = DEFAULT) -> RobotParams:
@@ -110,8 +112,10 @@ class Simulation:
         """Slices of `MjData.sensordata` (encoders are the drives' own, undelayed)."""
         self.contact_slices = {
             g: np.array([adr[n] for n in names], dtype=int)
-            for g, names in self.contact_groups.items()
+            for g, names in self.contact_groups.items() if g != KNEE_FORCE
         }
+        # The pads push the floor down: the ground's vertical force is minus their z.
+        self.knee_force_z = np.array([adr[n] + 2 for n in self.contact_groups[KNEE_FORCE]])
         self.sensors = SensorModel(scenario.sensors, self.n_obs_sensors, self.rng)
         self._bias = np.asarray(scenario.sensors.imu_gyro_bias_radps, dtype=float)
         # Joint addresses of the actuated joints (drives read their own encoders).
@@ -204,6 +208,11 @@ class Simulation:
         mujoco.mj_step2(m, d)
         mujoco.mj_step1(m, d)
 
+    @property
+    def diverged(self) -> bool:
+        """MuJoCo found the state numerically unsound (and reset it): the run is over."""
+        return self.data.warning[mujoco.mjtWarning.mjWARN_BADQACC].number > 0
+
     def _apply_pushes(self) -> None:
         d = self.data
         d.xfrc_applied[:] = 0.0
@@ -227,13 +236,17 @@ class Simulation:
 def _add_contact_sensors(spec: mujoco.MjSpec, tree, n_tunnels: int) -> dict[str, list[str]]:
     """Contact sensors for evaluation; returns their names by group."""
     geom, body = mujoco.mjtObj.mjOBJ_GEOM, mujoco.mjtObj.mjOBJ_XBODY
-    groups: dict[str, list[str]] = {BODY: [], KNEE: [], FLOOR_HIT: [], TUNNEL: []}
+    groups: dict[str, list[str]] = {BODY: [], KNEE: [], FLOOR_HIT: [], TUNNEL: [],
+                                    KNEE_FORCE: []}
+    found = (1, 0, 1)  # data = "found", no reduction, one result: a count
+    net_force = (1 << int(mujoco.mjtConDataField.mjCONDATA_FORCE), 3, 1)  # world frame
 
-    def add(group: str, name: str, objtype, obj: str, reftype=None, ref: str | None = None):
+    def add(group: str, name: str, objtype, obj: str, reftype=None, ref: str | None = None,
+            data: tuple[int, int, int] = found):
         kw = {} if ref is None else {"reftype": reftype, "refname": ref}
         s = spec.add_sensor(name=name, type=mujoco.mjtSensor.mjSENS_CONTACT, objtype=objtype,
                             objname=obj, **kw)
-        s.intprm[0], s.intprm[1], s.intprm[2] = 1, 0, 1  # data="found", no reduction, num=1
+        s.intprm[0], s.intprm[1], s.intprm[2] = data
         groups[group].append(name)
 
     for b in tree.bodies:
@@ -243,6 +256,8 @@ def _add_contact_sensors(spec: mujoco.MjSpec, tree, n_tunnels: int) -> dict[str,
                 add(FLOOR_HIT, f"floor_hit_{shape.name}", geom, shape.name, geom, "floor")
             elif shape.role == "knee":
                 add(KNEE, f"contact_{shape.name}", geom, shape.name)
+                add(KNEE_FORCE, f"knee_force_{shape.name}", geom, shape.name, geom, "floor",
+                    net_force)
     for k in range(n_tunnels):
         add(TUNNEL, f"contact_{tunnel_body_name(k)}", body, tree.bodies[0].name,
             mujoco.mjtObj.mjOBJ_BODY, tunnel_body_name(k))

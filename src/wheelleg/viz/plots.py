@@ -41,10 +41,20 @@ def plot_velocity_tilt(tel: dict[str, np.ndarray], path: Path, title: str) -> No
     _save(fig, path)
 
 
-def plot_com(tel: dict[str, np.ndarray], path: Path, title: str) -> None:
-    """Figures 15, 18 and 20's layout: the body CoM in Sigma_w and its velocity."""
+def plot_com(tel: dict[str, np.ndarray], path: Path, title: str,
+             stable_region_m: tuple[float, float] | None = None) -> None:
+    """Figures 15, 18 and 20's layout: the body CoM in Sigma_w and its velocity, the
+    first knee contact marked if there is one, and the kneeling stable region (24) [m]
+    on the x panel when given."""
     t = tel["time_s"]
     fig, ax = plt.subplots(4, 1, figsize=(8, 9), sharex=True)
+    contact = np.flatnonzero(tel["contacts_knee"] > 0)
+    for a in ax:
+        if contact.size:
+            a.axvline(t[contact[0]], color="r", ls="--", lw=1, label="knee contact")
+    if stable_region_m is not None:
+        ax[0].axhspan(*(1e3 * b for b in stable_region_m), color="g", alpha=0.08,
+                      label="stable region (24)")
     _panel(ax[0], t, [(1e3 * tel["com_x_m"], "truth", "-"),
                       (1e3 * tel["est_com_x_m"], "estimated", "-")], "P_CoM x [mm]")
     _panel(ax[1], t, [(tel["com_z_m"], "truth", "-"),
@@ -76,12 +86,29 @@ def plot_joints(tel: dict[str, np.ndarray], path: Path) -> None:
     _save(fig, path)
 
 
-def plot_run(tel: dict[str, np.ndarray], out: Path, scenario) -> None:
-    """Every figure of a run into `out`."""
+def plot_support_margin(time_s: np.ndarray, margin_m: np.ndarray, path: Path, title: str,
+                        bound_m: float = 0.02) -> None:
+    """The support margin [m] of the body CoM over the wheels and pads on the ground at
+    times `time_s` [s], with the bound `bound_m` [m] the motion library keeps."""
+    fig, ax = plt.subplots(1, 1, figsize=(8, 3.5))
+    ax.plot(time_s, 1e3 * margin_m, "-", label="truth")
+    ax.axhline(1e3 * bound_m, color="r", ls="--", lw=1, label=f"{1e3 * bound_m:.0f} mm")
+    ax.set_ylabel("support margin [mm]")
+    ax.set_xlabel("time [s]")
+    ax.grid(alpha=0.3)
+    ax.legend(loc="best", fontsize=8)
+    ax.set_title(title, fontsize=9)
+    _save(fig, path)
+
+
+def plot_run(tel: dict[str, np.ndarray], out: Path, scenario,
+             stable_region_m: tuple[float, float] | None = None) -> None:
+    """Every figure of a run into `out`; `stable_region_m` [m] marks the kneeling stable
+    region on the CoM figure."""
     out.mkdir(parents=True, exist_ok=True)
     title = f"{scenario.name}: {scenario.description}"
     plot_velocity_tilt(tel, out / "velocity_tilt.png", title)
-    plot_com(tel, out / "com.png", title)
+    plot_com(tel, out / "com.png", title, stable_region_m)
     plot_joints(tel, out / "joints.png")
     if scenario.world.tunnels:
         plot_tunnels(tel, scenario, out)

@@ -1,0 +1,264 @@
+"""Kneeling down from balanced standing (paper, Section 4.1.2, Experiment 5.3; Figures 8,
+14, 15).
+
+The robot falls forward onto its knee pads, the way the paper does it, in phases:
+
+1. `lower`: the balance controller lowers the CoM to `lower_com_height_m` (its stance
+   table: the CoM stays over the axle). This is what makes the landing soft: the fall
+   that follows is uncontrolled in pitch, and its energy is the CoM height it loses,
+   M g (h - P_CoM_z(beta)). From standing (h = 0.72 m) that is 0.48 m of drop, some
+   240 J; from the squat it is 0.12 m, and the joints absorb most of that on the way.
+2. `tip`: the wheels, now position-controlled against the calves, turn back by
+   `tip_angle_rad` (paper, Experiment 5.3: "rotate backward by a small angle, so that
+   the robot has a tendency to fall forward"; the jump of v_x in Figure 15).
+3. `fall`: the wheels stop (held against the calves) and the joints move, along a
+   minimum-jerk path, to the optimal kneeling posture of (27). The hips swing the torso
+   back while the legs fold forward: the CoM stays near the axle while the calves turn
+   down, and reaches the stable region (24) as the pads meet the ground.
+4. `land`: knee contact is detected from the estimated state, the knee pads' height
+   from the IMU attitude and the joint angles; the leg joints turn soft for
+   `landing_s` (low stiffness, more damping) so that the body's remaining swing is
+   absorbed instead of rocking it back onto its wheels and off its knees.
+5. `kneeling`: the posture is held with the static torques on wheels and knee pads as
+   feed-forward; `done` once the estimated CoM is still.
+
+Started with the knee pads already on the ground (after `crawl_to_kneel`, or a run that
+starts kneeling), it goes straight to `kneeling`. Everything runs on the `Observation`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+from math import hypot
+
+import numpy as np
+
+from wheelleg.control.balance import BalanceController
+from wheelleg.control.estimator import IDX, Estimator
+from wheelleg.control.events import Event
+from wheelleg.control.joint_hold import joint_gains
+from wheelleg.control.motion_library import min_jerk
+from wheelleg.control.posture import support_feet
+from wheelleg.control.types import Command, Observation, OperatorCommand
+from wheelleg.models.kneel import kneel_target
+from wheelleg.robot.joints import INDEX, N_ACTUATED, WHEELS
+
+PHASES = ("lower", "tip", "fall", "land", "kneeling")
+"""The phases, in order."""
+
+
+@dataclass(frozen=True)
+class KneelConfig:
+    """Tuning of the kneeling controller (assumed values, each with its reason)."""
+
+    lower_com_height_m: float = 0.36
+    """CoM height the balance controller lowers to first [m]: near its lowest stance
+    (0.34 m, knees at their 135 degree limit), leaving the knees a little travel."""
+    still_speed_mps: float = 0.02
+    """The lowered robot is still when its estimated speed is below this [m/s] ..."""
+    still_rate_radps: float = 0.02
+    """... and its CoM tilt rate below this [rad/s]."""
+    tip_angle_rad: float = 0.15
+    """Backward wheel turn that starts the forward fall [rad] (2 cm of rolling)."""
+    tip_s: float = 0.25
+    """Duration of that turn [s]."""
+    fall_s: float = 0.6
+    """Duration of the joint path to the kneeling posture [s]. This fast, the torso swings
+    back while the legs fold, the CoM stays near the axle and arrives at about 0.2 m/s
+    down; slower leaves the torso forward and lets gravity speed up the fall (1.3 s:
+    0.5 m/s, and the robot rocks back off its knees)."""
+    wheel_kp_nmprad: float = 300.0
+    """Position gain of the wheels against the calves [N m/rad]."""
+    wheel_kd_nmsprad: float = 6.0
+    """Speed gain of the wheels [N m s/rad]."""
+    contact_clearance_m: float = 0.004
+    """Estimated knee pad height above the ground that counts as touching [m] (a few
+    millimetres of tyre and pad compression)."""
+    kneeling_clearance_m: float = 0.01
+    """At start, pads this close to the ground mean the robot already kneels [m]."""
+    landing_stiffness: float = 0.2
+    """Factor on the leg joints' position gain at touchdown [-]."""
+    landing_damping: float = 2.0
+    """Factor on their speed gain at touchdown [-]."""
+    landing_s: float = 1.0
+    """Time over which the gains return to normal after touchdown [s] (0.5 s lets the
+    pads flicker off the ground once as the stiffness comes back)."""
+    still_com_speed_mps: float = 0.01
+    """The kneeling robot has settled when its estimated CoM speed stays below this
+    [m/s] ..."""
+    still_s: float = 0.2
+    """... for this long [s]."""
+    fall_timeout_s: float = 1.5
+    """No knee contact this long after the fall began is a fault [s]."""
+    support_period: int = 5
+    """Control cycles between two updates of the static feed-forward."""
+
+
+class KneelController:
+    """Balanced standing to kneeling; `step(observation, command) -> Command`.
+
+    `phase` is one of `PHASES`; `done` once kneeling and still. `falling()` says the
+    kneel went wrong (no knee contact in time, or the robot tipping backward), for the
+    supervisor to stop.
+    """
+
+    def __init__(self, estimator: Estimator, balance: BalanceController,
+                 config: KneelConfig | None = None) -> None:
+        self.estimator = estimator
+        self.balance = balance
+        self.params = params = estimator.dyn.params
+        self.config = c = config or KneelConfig()
+        b = balance.config
+        if not b.h_min_m <= c.lower_com_height_m <= b.h_max_m:
+            raise ValueError(f"lower_com_height_m {c.lower_com_height_m} m is outside the "
+                             f"balanced stances {b.h_min_m}-{b.h_max_m} m")
+        self.solution = kneel_target(params)
+        """The kneeling posture of (27)."""
+        self.q_kneel = np.asarray(self.solution.q_rad)
+        self.kp, self.kd = joint_gains(params)
+        self.kp[list(WHEELS)], self.kd[list(WHEELS)] = c.wheel_kp_nmprad, c.wheel_kd_nmsprad
+        self.command = Command(kp=self.kp.copy(), kd=self.kd.copy())
+        self._wheels = list(WHEELS)
+        self._body = np.array([i for i in range(N_ACTUATED) if i not in WHEELS])
+        self._legs = [INDEX[f"{s}_{j}"] for s in params.sides for j in ("hip_pitch", "knee")]
+        self._on_wheels = support_feet("stand", params)
+        self._kneeling = support_feet("kneel", params)
+        g = params.geometry
+        # Knee axis height in Sigma_w plus this is the pads' height above the ground.
+        self._pad_offset = g.wheel_radius - g.knee_pad_radius
+        self.events: list[Event] = []
+        self.phase = PHASES[0]
+        self.done = False
+        self.impact_com_velocity_mps: tuple[float, float] | None = None
+        """Estimated CoM velocity (v_x, v_z) in Sigma_w at knee contact [m/s]."""
+        self._t_phase = self._t_fall = self._elapsed = 0.0
+        self._q_start = self.q_kneel.copy()
+        self._wheel_hold = np.zeros(2)
+        self._cycle = 0
+        self._still_since: float | None = None
+
+    # -- state ----------------------------------------------------------------------
+
+    def knee_clearance(self) -> float:
+        """Estimated height of the lower knee pad above the ground [m]: the knee axes in
+        Sigma_w from the IMU attitude and the joint angles (call after the estimator's
+        `update`), the wheels on flat ground."""
+        dyn = self.estimator.dyn
+        z = min(dyn.frame_position(f"{s}_calf")[2] for s in self.params.sides)
+        return float(z + self._pad_offset)
+
+    def falling(self) -> bool:
+        """The kneel has failed: tipping backward while falling, or no knee contact
+        `fall_timeout_s` after the fall began."""
+        if self.phase not in ("tip", "fall"):
+            return False
+        backward = self.estimator.x[IDX["theta_rad"]] < -self.balance.config.fall_theta_rad
+        late = self.phase == "fall" and self._elapsed > self.config.fall_timeout_s
+        return bool(backward or late)
+
+    def _enter(self, t: float, phase: str, message: str, **data) -> None:
+        self.phase = phase
+        self._t_phase = t
+        self.events.append(Event(t, "info", f"kneel: {message}", {"phase": phase, **data}))
+
+    # -- the loop -------------------------------------------------------------------
+
+    def start(self, observation: Observation) -> None:
+        """Take over from balance, or hold on if the knees are already down."""
+        self.estimator.update(observation)
+        self.done = False
+        self._still_since = None
+        self._cycle = 0
+        self.impact_com_velocity_mps = None
+        t = observation.time_s
+        if self.knee_clearance() < self.config.kneeling_clearance_m:
+            self._hold(observation, self.q_kneel)
+            self._enter(t, "kneeling", "already kneeling, holding the posture")
+        else:
+            self._enter(t, "lower", f"lowering the CoM to {self.config.lower_com_height_m} m")
+
+    def step(self, observation: Observation, command: OperatorCommand) -> Command:
+        c = self.config
+        t = observation.time_s
+        x = self.estimator.update(observation)
+        self._elapsed = t - self._t_phase
+        if self.phase == "lower":
+            return self._lower(observation, command, x)
+        cmd = self.command
+        self._cycle += 1
+        if self._cycle % c.support_period == 1:
+            feet = self._kneeling if self.phase in ("land", "kneeling") else self._on_wheels
+            cmd.tau_ff[:] = self.estimator.dyn.support_torques(feet)[0]
+            cmd.tau_ff[self._wheels] = 0.0
+        if self.phase == "tip":
+            s, ds, _ = min_jerk(self._elapsed / c.tip_s)
+            cmd.q_ref[self._wheels] = self._wheel_hold - c.tip_angle_rad * s
+            cmd.dq_ref[self._wheels] = -c.tip_angle_rad * ds / c.tip_s
+            if self._elapsed >= c.tip_s:
+                self._wheel_hold -= c.tip_angle_rad
+                cmd.q_ref[self._wheels], cmd.dq_ref[self._wheels] = self._wheel_hold, 0.0
+                self._enter(t, "fall", "wheels stopped, folding into the kneeling posture")
+                self._t_fall = t
+            return cmd
+        if self.phase in ("fall", "land"):
+            # The joint path runs on from the fall's start through the landing.
+            T = c.fall_s
+            s, ds, _ = min_jerk((t - self._t_fall) / T)
+            delta = self.q_kneel[self._body] - self._q_start[self._body]
+            cmd.q_ref[self._body] = self._q_start[self._body] + s * delta
+            cmd.dq_ref[self._body] = ds / T * delta
+        if self.phase == "fall" and self.knee_clearance() < c.contact_clearance_m:
+            v = (float(x[IDX["com_vx_mps"]]), float(x[IDX["com_vz_mps"]]))
+            self.impact_com_velocity_mps = v
+            self._enter(t, "land", f"knee contact, CoM at v_x {v[0]:+.2f} m/s, "
+                        f"v_z {v[1]:+.2f} m/s", com_velocity_mps=v)
+        if self.phase == "land":
+            w, _, _ = min_jerk((t - self._t_phase) / c.landing_s)
+            legs = self._legs
+            cmd.kp[legs] = self.kp[legs] * (c.landing_stiffness + w * (1 - c.landing_stiffness))
+            cmd.kd[legs] = self.kd[legs] * (c.landing_damping + w * (1 - c.landing_damping))
+            if t - self._t_phase >= c.landing_s and t - self._t_fall >= c.fall_s:
+                self._enter(t, "kneeling", "kneeling, holding the posture")
+        if self.phase == "kneeling":
+            cmd.q_ref[self._body], cmd.dq_ref[self._body] = self.q_kneel[self._body], 0.0
+            self._settle(t, x)
+        return cmd
+
+    def _lower(self, observation: Observation, command: OperatorCommand,
+               x: np.ndarray) -> Command:
+        c = self.config
+        balance = self.balance
+        op = replace(command, v_mps=0.0, yaw_rate_radps=0.0, com_height_m=c.lower_com_height_m,
+                     request=None)
+        cmd = balance.step(observation, op)
+        lowered = abs(balance.h_ref - c.lower_com_height_m) < 1e-9
+        if lowered and abs(x[IDX["v_mps"]]) < c.still_speed_mps \
+                and abs(x[IDX["theta_dot_radps"]]) < c.still_rate_radps:
+            self._hold(observation, cmd.q_ref)
+            self._enter(observation.time_s, "tip", f"turning the wheels back by "
+                        f"{c.tip_angle_rad:.2f} rad")
+        return cmd
+
+    def _hold(self, observation: Observation, q: np.ndarray) -> None:
+        """Take the joints to position control at `q` [rad], the wheels where they are."""
+        self._q_start = np.array(q, dtype=float)
+        self._wheel_hold = observation.q[self._wheels].copy()
+        cmd = self.command
+        cmd.q_ref[:], cmd.dq_ref[:] = self._q_start, 0.0
+        cmd.q_ref[self._wheels] = self._wheel_hold
+        cmd.kp[:], cmd.kd[:] = self.kp, self.kd
+        self._cycle = 0
+
+    def _settle(self, t: float, x: np.ndarray) -> None:
+        if self.done:
+            return
+        speed = hypot(x[IDX["com_vx_mps"]], x[IDX["com_vz_mps"]])
+        if speed >= self.config.still_com_speed_mps:
+            self._still_since = None
+        elif self._still_since is None:
+            self._still_since = t
+        elif t - self._still_since >= self.config.still_s:
+            self.done = True
+            com = (float(x[IDX["com_x_m"]]), float(x[IDX["com_z_m"]]))
+            self.events.append(Event(t, "info", f"kneel: settled, CoM at x {com[0]:.3f} m, "
+                                     f"z {com[1]:.3f} m", {"phase": "kneeling", "com_m": com}))
