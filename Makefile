@@ -3,7 +3,7 @@
 PY ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
-DEMO ?= balance_drive
+DEMO ?= mission
 
 .PHONY: demo test lint bench clean
 

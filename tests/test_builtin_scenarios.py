@@ -34,3 +34,12 @@ def test_crawl_rest_stays_put_on_its_four_wheels(tmp_path):
                             "left_knee", "right_knee") if (tel[f"foot_{f}_z_m"] < 5e-3).any()}
     assert touching == {"left_wheel", "right_wheel", "left_wrist_wheel", "right_wrist_wheel"}
     assert tel["contacts_knee"].max() == 0
+
+
+def test_mission_chains_balance_kneel_and_crawl_through_the_passage(tmp_path):
+    result = run_scenario(load_scenario("mission"), tmp_path, plots=False)
+    m = result.metrics
+    assert m["completed"] and m["success"], [e for e in m["expectations"] if not e["ok"]]
+    assert [x["mode"] for x in m["modes"]] == ["balance", "kneel", "kneel_to_crawl", "crawl"]
+    assert m["passed"] and m["tunnel_contacts"] == 0 and m["body_contacts"] == 0
+    assert 0.0 < m["min_clearance_m"] < 0.1  # under a ceiling only 4 cm above its back

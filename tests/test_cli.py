@@ -166,3 +166,15 @@ def test_video_is_rendered_headless(tmp_path):
     frames = iio.imread(out / "video.mp4")
     assert frames.shape[0] == 16 and frames.shape[1:] == (480, 640, 3)  # 30 fps for 0.5 s
     assert frames[-1].std() > 10  # a rendered scene, not a blank frame
+
+
+def test_a_second_run_into_the_same_folder_replaces_the_first(tmp_path, capsys):
+    path = tmp_path / "short.yaml"
+    out = tmp_path / "run"
+    path.write_text(VALID.replace("0.2", "1.5"))
+    main(["run", str(path), "--out", str(out)])
+    path.write_text(VALID)
+    main(["run", str(path), "--out", str(out)])
+    capsys.readouterr()
+    tel = read_telemetry(out / "telemetry.parquet")
+    assert len(tel["time_s"]) == 200 and tel["time_s"][-1] < 0.2

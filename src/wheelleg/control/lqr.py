@@ -57,12 +57,13 @@ class LqrWeights:
     """Weight on each wheel rate error [1/(rad/s)^2] (4 rad/s: 0.5 m/s)."""
     torque: float = 1.0 / 16.0**2
     """Weight on each motor torque [1/(N m)^2] (16 N m: 40 % of the hub motor's peak)."""
-    heading: float = 1.0 / 0.3**2
-    """Weight on the heading error [1/rad^2] (0.3 rad). The tyres scrub when the robot
-    turns, so yaw needs a stiffer hold than the weak wheel-angle weight gives; stiffer
-    than this, the scrub's stick-slip and a 3 ms sensor delay make yaw oscillate."""
-    heading_rate: float = 1.0 / 0.5**2
-    """Weight on the yaw-rate error [1/(rad/s)^2] (0.5 rad/s)."""
+    heading: float = 1.0 / 0.5**2
+    """Weight on the heading error [1/rad^2] (0.5 rad). The tyres scrub when the robot
+    turns, so yaw needs a stiffer hold than the weak wheel-angle weight gives; much
+    stiffer, and the scrub's stick-slip with a 3 ms sensor delay and slippery floors
+    makes the wheels chatter in yaw (seen in campaigns at 0.3 rad)."""
+    heading_rate: float = 1.0 / 0.8**2
+    """Weight on the yaw-rate error [1/(rad/s)^2] (0.8 rad/s)."""
     yaw_lever: float = DEFAULT.geometry.wheel_distance / (2 * DEFAULT.geometry.wheel_radius)
     """phi_d per radian of heading, L_3 / (2 R_w) [-]: heading = 2 R_w phi_d / L_3."""
 

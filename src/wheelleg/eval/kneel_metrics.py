@@ -36,7 +36,8 @@ def _request_time(scenario: Scenario, request: Request) -> float | None:
 
 
 def kneel_metrics(tel: dict[str, np.ndarray], scenario: Scenario) -> dict[str, Any]:
-    """Experiment 5.3, from the `kneel` request on (the whole run without one):
+    """Experiment 5.3, from the `kneel` request (the start without one) to the end of the
+    kneeling that follows (the run's end, or when a mission goes on to crawl):
 
     - `kneel_com_x_m`: P_CoM_x in Sigma_w once kneeling, the mean over the last
       `FINAL_WINDOW_S` [m] (the paper reports > 0.078 m);
@@ -55,9 +56,12 @@ def kneel_metrics(tel: dict[str, np.ndarray], scenario: Scenario) -> dict[str, A
     t = tel["time_s"]
     t0 = _request_time(scenario, Request.KNEEL)
     t0 = t[0] if t0 is None else t0
-    after = t >= t0
+    kneeling = tel["mode"] == Mode.KNEEL.value
+    left = np.flatnonzero((t >= t0) & ~kneeling & np.maximum.accumulate(kneeling & (t >= t0)))
+    t_end = t[left[0]] if left.size else t[-1] + 1e-9
+    after = (t >= t0) & (t < t_end)
     p_min, p_max = stable_region(true_params(scenario))
-    final = t >= t[-1] - FINAL_WINDOW_S
+    final = after & (t >= t_end - FINAL_WINDOW_S)
     com_x, com_z = float(tel["com_x_m"][final].mean()), float(tel["com_z_m"][final].mean())
     wrists = [k for k in tel if k.startswith("foot_") and "wrist_wheel" in k and k.endswith("_z_m")]
     touching = np.zeros(len(t), dtype=bool)
@@ -82,9 +86,9 @@ def kneel_metrics(tel: dict[str, np.ndarray], scenario: Scenario) -> dict[str, A
         out["knee_impact_force_peak_N"] = float(tel[KNEE_FORCE_COLUMN][window].max())
     away = (np.abs(tel["com_x_m"] - com_x) > SETTLED_BAND_M) | \
         (np.abs(tel["com_z_m"] - com_z) > SETTLED_BAND_M)
-    moving = i + np.flatnonzero(away[i:])
+    moving = np.flatnonzero(away & after & (t >= t[i]))
     settled = moving[-1] + 1 if moving.size else i
-    if settled < len(t):  # else still moving at the end of the run
+    if settled < len(t) and t[settled] < t_end:  # else still moving when kneeling ends
         out["settle_time_s"] = float(t[settled] - t[i])
     return out
 

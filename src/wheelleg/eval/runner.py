@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import signal
 import time
 import traceback
@@ -32,6 +33,10 @@ from wheelleg.robot.dynamics import Dynamics
 from wheelleg.scenarios.schema import Scenario
 from wheelleg.sim.simulation import Simulation, true_params
 from wheelleg.viz.plots import plot_run, plot_support_margin
+
+
+ARTIFACTS = ("metrics.json", "telemetry.parquet", "events.jsonl", "plots", "video.mp4")
+"""What a run writes into its folder."""
 
 
 @dataclass
@@ -101,6 +106,13 @@ def run_scenario(scenario: Scenario, out_dir: Path, seed: int | None = None,
     """Simulate `scenario`, write the run folder `out_dir`, return the metrics."""
     seed = scenario.seed if seed is None else seed
     out_dir.mkdir(parents=True, exist_ok=True)
+    # A run folder holds one run: what an earlier run left there would mix in.
+    for name in ARTIFACTS:
+        old = out_dir / name
+        if old.is_dir():
+            shutil.rmtree(old)
+        elif old.exists():
+            old.unlink()
     events = EventLog(out_dir / "events.jsonl")
     wall0 = time.perf_counter()
     metrics: dict[str, Any] = {"scenario": scenario.name, "seed": seed, "completed": False,

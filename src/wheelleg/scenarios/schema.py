@@ -24,6 +24,7 @@ from pydantic import (
     model_validator,
 )
 
+from wheelleg.robot.joints import ACTUATED
 from wheelleg.robot.tree import build_tree
 
 ROBOT_BODIES: tuple[str, ...] = tuple(b.name for b in build_tree().bodies if b.inertial.mass_kg > 0)
@@ -415,10 +416,81 @@ class Push(StrictModel):
         return body
 
 
+FaultKind = Literal["imu_freeze", "imu_dropout", "encoder_spike", "joint_stuck", "joint_weak",
+                    "actuator_saturation"]
+"""What goes wrong: the IMU repeats its last reading (freeze: the driver cannot tell;
+dropout: it knows nothing new came), a joint encoder reads off, a joint seizes, a
+drive gives a fraction of its torque, every drive does."""
+
+FAULT_PARAMETERS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
+    "imu_freeze": ((), ()),
+    "imu_dropout": ((), ()),
+    "encoder_spike": (("joint", "offset_deg"), ("spike_rate_hz",)),
+    "joint_stuck": (("joint",), ()),
+    "joint_weak": (("joint", "torque_scale"), ()),
+    "actuator_saturation": (("torque_scale",), ()),
+}
+"""Each fault kind's (required, optional) parameters besides `t_s` and `duration_s`."""
+
+
+class Fault(StrictModel):
+    """A sensor or actuator fault for a time window, t_s <= t < t_s + duration_s.
+
+    One model for every kind (rather than a union) so that a parameter given to the
+    wrong kind is named in the error, instead of one error per member of the union.
+    """
+
+    kind: FaultKind = Field(description="What goes wrong.")
+    t_s: NonNegativeFloat = Field(description="Start time [s].")
+    duration_s: PositiveFloat = Field(description="How long it lasts [s].")
+    joint: str | None = Field(
+        None, description="Actuated joint (encoder_spike, joint_stuck, joint_weak)."
+    )
+    offset_deg: float | None = Field(
+        None, ge=-360.0, le=360.0,
+        description="encoder_spike: error of the joint's position reading [deg].",
+    )
+    spike_rate_hz: float | None = Field(
+        None, gt=0.0, le=1000.0,
+        description="encoder_spike: single-cycle spikes at this mean rate instead of the "
+        "offset for the whole window; None: the whole window [Hz].",
+    )
+    torque_scale: float | None = Field(
+        None, ge=0.0, le=1.0,
+        description="joint_weak, actuator_saturation: factor on the torque limit [-].",
+    )
+
+    @field_validator("joint")
+    @classmethod
+    def _actuated(cls, joint: str | None) -> str | None:
+        if joint is not None and joint not in ACTUATED:
+            raise KeyPathError(
+                (), f"must be an actuated joint ({', '.join(ACTUATED)}), got {joint!r}"
+            )
+        return joint
+
+    @model_validator(mode="after")
+    def _parameters_of_kind(self) -> Fault:
+        required, optional = FAULT_PARAMETERS[self.kind]
+        for key in required:
+            if getattr(self, key) is None:
+                raise KeyPathError((key,), f"missing required key (kind {self.kind} needs it)")
+        takes = ", ".join(required + optional) or "only t_s and duration_s"
+        for key in ("joint", "offset_deg", "spike_rate_hz", "torque_scale"):
+            if key not in required + optional and getattr(self, key) is not None:
+                raise KeyPathError(
+                    (key,), f"not a parameter of kind {self.kind} (it takes {takes})"
+                )
+        return self
+
+
 class Disturbances(StrictModel):
     """External disturbances."""
 
     pushes: list[Push] = Field(default_factory=list, description="Pushes, in any order.")
+    faults: list[Fault] = Field(
+        default_factory=list, description="Sensor and actuator faults, in any order."
+    )
 
 
 class Autonomy(StrictModel):
