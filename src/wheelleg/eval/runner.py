@@ -34,7 +34,6 @@ from wheelleg.scenarios.schema import Scenario
 from wheelleg.sim.simulation import Simulation, true_params
 from wheelleg.viz.plots import plot_run, plot_support_margin
 
-
 ARTIFACTS = ("metrics.json", "telemetry.parquet", "events.jsonl", "plots", "video.mp4")
 """What a run writes into its folder."""
 
