@@ -120,3 +120,26 @@ def test_flat_reference_is_a_steady_acceleration_of_the_model():
     assert u == pytest.approx(u_eq, rel=2e-2)
     assert theta > a / GRAVITY_MPS2  # leans more than a / g: the wheels are accelerated too
     assert abs(dtheta) < 1e-3
+
+
+def test_height_metrics_judge_the_motion_not_the_settling_or_a_push():
+    from wheelleg.eval.balance_metrics import height_metrics
+
+    t = np.arange(0.0, 10.0, 0.001)
+    z = np.where(t < 3.0, 0.48, np.minimum(0.48 + 0.06 * (t - 3.0), 0.72))
+    x = np.zeros_like(t)
+    x[t < 0.5] = 0.006  # settling of a robot placed off balance, before the command
+    x[(t > 6.0) & (t < 6.5)] = 0.02  # pushed at 6 s
+    tel = {"time_s": t, "com_z_m": z, "com_x_m": x, "com_world_x_m": np.zeros_like(t),
+           "com_world_y_m": np.zeros_like(t), "yaw_w_rad": np.zeros_like(t)}
+    scenario = Scenario.model_validate({
+        "description": "synthetic", "duration_s": 10.0,
+        "operator": {"timeline": [{"t_s": 3.0, "com_height_m": 0.72}]},
+        "disturbances": {"pushes": [{"t_s": 6.0, "force_n": [100.0, 0.0, 0.0],
+                                     "duration_s": 0.1}]}})
+    m = height_metrics(tel, scenario)
+    assert m["com_height_start_m"] == pytest.approx(0.48)
+    assert m["com_height_end_m"] == pytest.approx(0.72)
+    assert m["com_x_max_abs_m"] == 0.0
+    x[(t > 9.0) & (t < 9.1)] = 0.004  # a wobble of the motion itself counts
+    assert height_metrics(tel, scenario)["com_x_max_abs_m"] == pytest.approx(0.004)

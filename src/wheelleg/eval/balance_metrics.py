@@ -17,6 +17,9 @@ RECOVERED_THETA_RAD = 0.1
 within this [rad] and the robot has not fallen."""
 RECOVERED_SPEED_MPS = 0.2
 """... and the robot rolls slower than this [m/s]."""
+PUSH_RECOVERY_S = 2.0
+"""Time after a push left out of the CoM stillness metrics [s]: the balance loop's
+slowest pole is about 1.4 rad/s, so 2 s covers most of the recovery."""
 
 
 def _settled(t: np.ndarray, entries, field: str) -> np.ndarray:
@@ -63,16 +66,26 @@ def tracking_metrics(tel: dict[str, np.ndarray], scenario) -> dict[str, Any]:
 
 
 def height_metrics(tel: dict[str, np.ndarray], scenario) -> dict[str, Any]:
-    """Figures 19-20: the CoM height change and how still the CoM stays over the axle."""
+    """Figures 19-20: the CoM height change and how still the CoM stays over the axle
+    while it happens, from the first height command to the end of the run (the start
+    height is the mean of the 0.5 s before that command). Stillness is the body motion
+    controller's: `PUSH_RECOVERY_S` after each push (a disturbance, judged by the push
+    metrics) is left out of `com_x_max_abs_m` and `vx_max_abs_mps`."""
     t = tel["time_s"]
-    first, last = t < t[0] + 0.5, t > t[-1] - 0.5
+    t0 = min(e.t_s for e in scenario.operator.timeline if e.com_height_m is not None)
+    before = (t < t0) & (t >= t0 - 0.5)
+    if not before.any():
+        before = t <= t[0]
+    during, last = t >= t0, t > t[-1] - 0.5
+    for p in scenario.disturbances.pushes:
+        during &= ~((t >= p.t_s) & (t < p.t_s + p.duration_s + PUSH_RECOVERY_S))
     vx = world_com_velocity(tel)
     return {
-        "com_height_start_m": float(tel["com_z_m"][first].mean()),
+        "com_height_start_m": float(tel["com_z_m"][before].mean()),
         "com_height_end_m": float(tel["com_z_m"][last].mean()),
-        "com_x_max_abs_m": float(np.abs(tel["com_x_m"]).max()),
+        "com_x_max_abs_m": float(np.abs(tel["com_x_m"][during]).max()),
         "com_x_final_m": float(tel["com_x_m"][last].mean()),
-        "vx_max_abs_mps": float(np.abs(vx[2:]).max()),
+        "vx_max_abs_mps": float(np.abs(vx[during]).max()),
     }
 
 

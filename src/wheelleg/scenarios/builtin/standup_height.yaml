@@ -1,10 +1,10 @@
-description: "Figures 19-20: balanced, the CoM rises from 0.48 m to 0.72 m above the wheel axis"
-duration_s: 9.0
+description: "Figures 19-20: balanced, settled for 3 s, the CoM rises from 0.48 m to 0.72 m above the wheel axis"
+duration_s: 10.5
 robot:
   initial: {mode: balance, pose: squat, com_height_m: 0.48}
 operator:
   timeline:
-    - {t_s: 1.5, com_height_m: 0.72}
+    - {t_s: 3.0, com_height_m: 0.72}
 expectations:
   - {metric: fell, equals: false}
   - {metric: body_contacts, max: 0}
