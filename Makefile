@@ -21,7 +21,7 @@ test: $(BIN)/wheelleg
 	$(BIN)/python -m pytest
 
 bench: $(BIN)/wheelleg
-	for b in benchmarks/bench_*.py; do $(BIN)/python $$b || exit 1; done
+	$(BIN)/python benchmarks/run_all.py
 
 clean:
 	rm -rf runs .pytest_cache

@@ -265,11 +265,11 @@ def run_documents(draw) -> Any:
           suppress_health_check=[HealthCheck.too_slow])
 @given(run_documents())
 def test_cli_run_on_mutated_scenarios(doc):
-    with tempfile.TemporaryDirectory() as tmp, mock.patch("wheelleg.viz.plots.plot_run"):
+    with tempfile.TemporaryDirectory() as tmp:
         path, out = Path(tmp) / "fuzz.yaml", Path(tmp) / "run"
         path.write_text(_dump(doc), encoding="utf-8")
         with (mock.patch("sys.stderr") as stderr, mock.patch("sys.stdout")):
-            code = main(["run", str(path), "--out", str(out)])
+            code = main(["run", str(path), "--out", str(out), "--no-plots"])
         err = "".join(c.args[0] for c in stderr.write.call_args_list)
         event(f"exit {code}")  # shown by pytest --hypothesis-show-statistics
         if code == 2:

@@ -80,6 +80,10 @@ disturbances:
   pushes:
     - {t_s: 2.0, body: left_forearm, force_n: [80.0, 0.0, -1.0], duration_s: 0.1,
        point_m: [0.0, 0.0, 0.25]}
+  faults:
+    - {kind: encoder_spike, t_s: 1.0, duration_s: 0.5, joint: left_knee, offset_deg: 2.0,
+       spike_rate_hz: 10.0}
+    - {kind: joint_weak, t_s: 1.0, duration_s: 1.0, joint: right_knee, torque_scale: 0.5}
 autonomy:
   enabled: true
 expectations:

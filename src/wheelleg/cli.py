@@ -51,7 +51,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     stamp = datetime.now().strftime("%Y%m%d-%H%M%S")
     out = Path(args.out) if args.out else Path("runs") / f"{scenario.name}-{stamp}"
     result = run_scenario(scenario, out, seed=args.seed, video=args.video,
-                          realtime=args.realtime)
+                          realtime=args.realtime, plots=not args.no_plots)
     m = result.metrics
     status = "ok" if result.exit_code == 0 else ("FAILED" if m["completed"] else "INCOMPLETE")
     print(f"{scenario.name}: {status}  ({out})")
@@ -160,6 +160,8 @@ def parser() -> argparse.ArgumentParser:
     r.add_argument("--seed", type=int, help="override the scenario's seed")
     r.add_argument("--video", action="store_true", help="also write video.mp4")
     r.add_argument("--realtime", action="store_true", help="pace the run at wall-clock speed")
+    r.add_argument("--no-plots", action="store_true",
+                   help="skip plots/ (`wheelleg plot RUN` draws them later)")
     r.set_defaults(func=cmd_run)
     sub.add_parser("list", help="list the built-in scenarios").set_defaults(func=cmd_list)
     pl = sub.add_parser("plot", help="redraw the figures of a run folder")

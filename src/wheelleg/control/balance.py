@@ -66,6 +66,9 @@ class BalanceConfig:
     """Spacing of the precomputed stance table [m]."""
 
 
+_STANCES: dict[tuple, np.ndarray] = {}
+
+
 class StanceTable:
     """Balanced stances q*(h) precomputed over the CoM height range, interpolated.
 
@@ -74,9 +77,14 @@ class StanceTable:
     """
 
     def __init__(self, estimator: Estimator, config: BalanceConfig) -> None:
-        dyn = estimator.dyn
         self.h = np.arange(config.h_min_m, config.h_max_m + 1e-9, config.h_step_m)
-        self.q = np.array([balanced_stance(h, dyn) for h in self.h])
+        # Built once per process and robot: some 150 Newton solves, seconds of start-up.
+        key = (estimator.dyn.params, config.h_min_m, config.h_max_m, config.h_step_m)
+        if key not in _STANCES:
+            q = np.array([balanced_stance(h, estimator.dyn) for h in self.h])
+            q.setflags(write=False)  # shared by every controller of this robot
+            _STANCES[key] = q
+        self.q = _STANCES[key]
         self.dq_dh = np.gradient(self.q, self.h, axis=0)
         self._h_list = self.h.tolist()
         self._step = config.h_step_m

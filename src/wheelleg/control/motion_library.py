@@ -410,8 +410,9 @@ WHEEL_KP_NMPRAD = 200.0
 of rolling, 0.08 rad, costs 16 N m, well inside the hub motors' 40 N m)."""
 WHEEL_KD_NMSPRAD = 8.0
 """Their speed gain [N m s/rad] (the crawl controller's)."""
-MARGIN_EVERY = 10
-"""Control cycles between two estimates of the support margin."""
+MARGIN_EVERY = 50
+"""Control cycles between two estimates of the support margin (a convex hull costs
+~60 us: monitoring every 50 ms keeps it out of the cycle-time tail)."""
 
 
 class MotionPlayer:

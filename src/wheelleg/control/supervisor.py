@@ -118,7 +118,8 @@ class Supervisor:
         falling = getattr(self.controllers[self.mode], "falling", None)
         if not self._fresh and falling is not None and falling():
             theta = self.estimator.x[0]
-            self._switch(t, Mode.SAFE, f"fall detected: CoM tilt {theta:.2f} rad", "fault")
+            what = "fall detected" if self.mode is Mode.BALANCE else f"{self.mode.value} failed"
+            self._switch(t, Mode.SAFE, f"{what}: CoM tilt {theta:.2f} rad", "fault")
         controller = self.controllers[self.mode]
         if self._fresh:
             self._fresh = False

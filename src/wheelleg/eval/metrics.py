@@ -29,25 +29,33 @@ def episodes(active: np.ndarray) -> int:
     return int(a[0]) + int(np.count_nonzero(a[1:] & ~a[:-1])) if a.size else 0
 
 
-def kneeling(tel: dict[str, np.ndarray]) -> np.ndarray:
-    """Cycles spent in a mode where the knee pads may touch the ground."""
-    return np.isin(tel["mode"], list(KNEELING_MODES))
+def kneeling(tel: dict[str, np.ndarray], placed_kneeling: bool = False) -> np.ndarray:
+    """Cycles spent in a mode where the knee pads may touch the ground; with
+    `placed_kneeling` (the run starts in the kneeling pose) also those before the first
+    mode change, whatever holds the pose."""
+    out = np.isin(tel["mode"], list(KNEELING_MODES))
+    if placed_kneeling:
+        mode = tel["mode"]
+        change = np.flatnonzero(mode[1:] != mode[:-1])
+        out[: change[0] + 1 if change.size else len(out)] = True
+    return out
 
 
-def fall_time(tel: dict[str, np.ndarray]) -> float | None:
+def fall_time(tel: dict[str, np.ndarray], placed_kneeling: bool = False) -> float | None:
     """First time [s] the torso, head or a limb touched the floor, a knee did outside
     the kneeling modes, or the hips sank below `FALL_BASE_HEIGHT_M`; None when the
     robot never fell."""
     fallen = (tel["contacts_floor_hit"] > 0) | (tel["base_z_m"] < FALL_BASE_HEIGHT_M)
-    fallen |= (tel["contacts_knee"] > 0) & ~kneeling(tel)
+    fallen |= (tel["contacts_knee"] > 0) & ~kneeling(tel, placed_kneeling)
     idx = np.flatnonzero(fallen)
     return float(tel["time_s"][idx[0]]) if idx.size else None
 
 
-def body_contact_mask(tel: dict[str, np.ndarray]) -> np.ndarray:
+def body_contact_mask(tel: dict[str, np.ndarray], placed_kneeling: bool = False) -> np.ndarray:
     """Cycles in which a robot geom that should touch nothing touches something: torso,
     head or limbs always; knee pads outside the kneeling modes."""
-    return (tel["contacts_body"] > 0) | ((tel["contacts_knee"] > 0) & ~kneeling(tel))
+    return (tel["contacts_body"] > 0) | ((tel["contacts_knee"] > 0)
+                                         & ~kneeling(tel, placed_kneeling))
 
 
 def support_margins(tel: dict[str, np.ndarray], every: int = 10) -> np.ndarray:
@@ -70,15 +78,15 @@ def mode_changes(tel: dict[str, np.ndarray]) -> list[dict[str, Any]]:
     return [{"t": float(tel["time_s"][i]), "mode": str(mode[i])} for i in idx]
 
 
-def generic_metrics(tel: dict[str, np.ndarray]) -> dict[str, Any]:
-    """Metrics every run reports."""
-    t_fall = fall_time(tel)
+def generic_metrics(tel: dict[str, np.ndarray], placed_kneeling: bool = False) -> dict[str, Any]:
+    """Metrics every run reports (`placed_kneeling`: see `kneeling`)."""
+    t_fall = fall_time(tel, placed_kneeling)
     com_xy = np.column_stack((tel["com_world_x_m"], tel["com_world_y_m"]))
     margins = support_margins(tel)
     return {
         "fell": t_fall is not None,
         "fall_time_s": t_fall,
-        "body_contacts": episodes(body_contact_mask(tel)),
+        "body_contacts": episodes(body_contact_mask(tel, placed_kneeling)),
         "modes": mode_changes(tel),
         "drift_m": float(np.linalg.norm(com_xy - com_xy[0], axis=1).max()),
         "support_margin_min_m": float(margins.min()),

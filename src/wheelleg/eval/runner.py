@@ -205,6 +205,9 @@ def _simulate(scenario: Scenario, out_dir: Path, seed: int, events: EventLog, vi
             telemetry.capture(mode_index[supervisor.mode], op.v_mps, op.yaw_rate_radps,
                               supervisor.estimate)
             sim.step()
+            for e in sim.events:  # injected faults starting and ending, before the reaction
+                events.write(e)
+            sim.events.clear()
             if supervisor.events:
                 for e in supervisor.events:
                     events.write(e)
@@ -230,7 +233,7 @@ def _simulate(scenario: Scenario, out_dir: Path, seed: int, events: EventLog, vi
     if recorder is not None:
         recorder.close()
     tel = read_telemetry(out_dir / "telemetry.parquet")
-    out = generic_metrics(tel)
+    out = generic_metrics(tel, placed_kneeling=scenario.robot.initial.pose == "kneel")
     out.update(scenario_metrics(tel, scenario))
     cycles_us = cycle_ns[:done] / 1e3
     out.update({

@@ -606,12 +606,13 @@ class Scenario(StrictModel):
                     ("operator", "timeline", i, "t_s"),
                     f"must be at most duration_s ({self.duration_s:g}), got {entry.t_s:g}",
                 )
-        for i, push in enumerate(self.disturbances.pushes):
-            if push.t_s > self.duration_s:
-                raise KeyPathError(
-                    ("disturbances", "pushes", i, "t_s"),
-                    f"must be at most duration_s ({self.duration_s:g}), got {push.t_s:g}",
-                )
+        for key in ("pushes", "faults"):
+            for i, item in enumerate(getattr(self.disturbances, key)):
+                if item.t_s > self.duration_s:
+                    raise KeyPathError(
+                        ("disturbances", key, i, "t_s"),
+                        f"must be at most duration_s ({self.duration_s:g}), got {item.t_s:g}",
+                    )
         path = self.operator.path
         n_tunnels = len(self.world.tunnels)
         if path is not None and path.follow_tunnel is not None and path.follow_tunnel >= n_tunnels:

@@ -2,8 +2,8 @@
 
 `Simulation` is the only place that touches `mujoco.MjData`. Controllers get an
 `Observation` (with the scenario's sensor noise, bias and latency) and give back a
-`Command` that the simulated motor drivers turn into torques. Ground truth is exposed
-for evaluation only.
+`Command` that the simulated motor drivers turn into torques. The scenario's faults
+(`sim/faults.py`) act on both. Ground truth is exposed for evaluation only.
 """
 
 from __future__ import annotations
@@ -13,6 +13,7 @@ from dataclasses import replace
 import mujoco
 import numpy as np
 
+from wheelleg.control.events import Event
 from wheelleg.control.types import Command, Observation
 from wheelleg.robot.joints import ACTUATED, N_ACTUATED
 from wheelleg.robot.mjcf import IMU_ACCEL, IMU_GYRO, IMU_QUAT, robot_spec
@@ -20,6 +21,7 @@ from wheelleg.robot.params import DEFAULT, RobotParams
 from wheelleg.robot.tree import IMU_SITE, build_tree
 from wheelleg.scenarios.schema import Scenario, Sensors
 from wheelleg.sim.drives import Drives
+from wheelleg.sim.faults import FaultInjector, add_joint_locks
 from wheelleg.sim.world import build_world, tunnel_body_name
 
 # Contact-sensor groups evaluated by MuJoCo itself every step (cheap, in C).
@@ -89,12 +91,16 @@ class Simulation:
         torso = spec.body("torso")
         torso.ipos = np.asarray(torso.ipos) + np.asarray(scenario.robot.perturbation.com_offset_m)
         build_world(spec, scenario.world)
+        faults = scenario.disturbances.faults
+        add_joint_locks(spec, faults)
         self.contact_groups = _add_contact_sensors(spec, tree, len(scenario.world.tunnels))
         self.model = spec.compile()
         self.data = mujoco.MjData(self.model)
         m = self.model
         self.dt = m.opt.timestep
         self.drives = Drives(self.params, scenario.robot.perturbation.torque_limit_scale)
+        # The drives model the limits; MuJoCo's own clamp must not undercut a stronger robot.
+        m.actuator_ctrlrange *= max(1.0, scenario.robot.perturbation.torque_limit_scale)
         # Sensor layout.
         adr = {mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_SENSOR, i): m.sensor_adr[i]
                for i in range(m.nsensor)}
@@ -127,6 +133,12 @@ class Simulation:
         self._push_bodies = {p.body: mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, p.body)
                              for p in self._pushes}
         self.tau = np.zeros(N_ACTUATED)
+        self.events: list[Event] = []
+        """What happened to the simulated robot (injected faults starting and ending),
+        for the runner to log and clear."""
+        # None without faults: then the loop pays one `if` in observe and one in apply.
+        self.faults = FaultInjector(faults, m, self.data, self.qadr, self.dt,
+                                    self.rng.spawn(1)[0], self.events) if faults else None
 
     # -- set-up ---------------------------------------------------------------------
 
@@ -186,14 +198,20 @@ class Simulation:
             q = q + cfg.encoder_noise_rad * rng.standard_normal(N_ACTUATED)
             dq = dq + cfg.encoder_velocity_noise_radps * rng.standard_normal(N_ACTUATED)
         ft = raw[self._ft].reshape(2, 2, 3)
-        return Observation(time_s=self.data.time, imu_quat=quat, imu_gyro_radps=gyro,
-                           imu_accel_mps2=acc, q=q, dq=dq, ankle_force_n=ft[:, 0],
-                           ankle_torque_nm=ft[:, 1])
+        obs = Observation(time_s=self.data.time, imu_quat=quat, imu_gyro_radps=gyro,
+                          imu_accel_mps2=acc, q=q, dq=dq, ankle_force_n=ft[:, 0],
+                          ankle_torque_nm=ft[:, 1])
+        if self.faults is not None:
+            self.faults.observe(obs)
+        return obs
 
     def apply(self, cmd: Command) -> None:
         """Send a command to the drives; they act on their own (undelayed) encoders."""
         sd = self.data.sensordata
-        self.tau = self.drives.torques(cmd, sd[self._q], sd[self._dq])
+        if self.faults is None:
+            self.tau = self.drives.torques(cmd, sd[self._q], sd[self._dq])
+        else:
+            self.tau = self.faults.torques(self.drives, cmd, sd[self._q], sd[self._dq])
         self.data.ctrl[:] = self.tau
 
     def step(self) -> None:

@@ -13,6 +13,8 @@ from wheelleg.scenarios.geometry import polyline_distance, tunnel_polyline
 
 def _walls(line: np.ndarray, half_width: float) -> tuple[np.ndarray, np.ndarray]:
     """Left and right walls of a centreline polyline [m], offset along its normals."""
+    # A piece of zero length repeats a point, which has no tangent.
+    line = line[np.r_[True, np.any(np.diff(line, axis=0) != 0.0, axis=1)]]
     tangent = np.gradient(line, axis=0)
     tangent /= np.linalg.norm(tangent, axis=1, keepdims=True)
     normal = np.column_stack((-tangent[:, 1], tangent[:, 0]))

@@ -1,0 +1,257 @@
+"""Every benchmark in one table: control cycle per mode, gain update, QP solve,
+closed-loop real-time factor per built-in scenario, campaign throughput, peak memory.
+
+    .venv/bin/python benchmarks/run_all.py [--seconds 5] [--trials 16] [--workers 2]
+                                           [--out runs]
+
+Prints the table and writes it to OUT/benchmarks.md, with every number in
+OUT/benchmarks.json. About 1.5 minutes on the project's 2-core machine. Timings are
+p50/p99 over many samples and ratios, never single times; the load average is
+recorded with them, since a busy machine stretches the tails.
+"""
+
+from __future__ import annotations
+
+import os
+
+# One BLAS thread, as in the control process; set before numpy is imported.
+for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ[_var] = "1"
+
+import argparse  # noqa: E402
+import json  # noqa: E402
+import platform  # noqa: E402
+import resource  # noqa: E402
+import tempfile  # noqa: E402
+import time  # noqa: E402
+from collections import defaultdict  # noqa: E402
+from pathlib import Path  # noqa: E402
+from typing import Any  # noqa: E402
+from unittest import mock  # noqa: E402
+
+import mujoco  # noqa: E402
+import numpy as np  # noqa: E402
+import quadprog  # noqa: E402
+
+# The sibling scripts: run as a script, this folder is on sys.path.
+from bench_control_cycle import cycles  # noqa: E402
+from bench_gain_update import sequence  # noqa: E402
+from wheelleg.control import path_follower  # noqa: E402
+from wheelleg.control.lqr import GainSchedule, exact_gain  # noqa: E402
+from wheelleg.eval.campaign import run_campaign  # noqa: E402
+from wheelleg.eval.runner import run_scenario  # noqa: E402
+from wheelleg.models.wheeled_inverted_pendulum import WipParams  # noqa: E402
+from wheelleg.scenarios import builtin_names, load_scenario  # noqa: E402
+
+CYCLE_SCENARIOS: dict[str, float | None] = {
+    "balance_drive": None,
+    "crawl_tunnel": None,
+    "kneel": 10.0,
+    "crawl_to_kneel": None,
+    "kneel_to_crawl": None,
+}
+"""Built-ins whose closed loop times the control cycle, and their window [s] (None:
+the `--seconds` window). Kneeling runs whole: lowering takes its first 6.5 s, and the
+fall, landing and hold that follow are the kneel controller's own work."""
+CYCLE_TARGET_US = 200.0
+"""Control cycle p99 target of issue 6 [us]."""
+QP_SCENARIOS = ("crawl_tunnel", "crawl_low")
+"""Built-ins with a tunnel path: the crawl path's smoothing QP is solved for them."""
+QP_REPEATS = 20
+"""Times each path is planned for the QP's statistics."""
+GAIN_REPEATS = 3
+"""Times the gain-update sequence is run for the schedule's statistics (SciPy: once)."""
+
+
+def percentiles(x: np.ndarray) -> dict[str, float]:
+    """n, p50, p99, max and the tail ratio p99/p50 of samples `x` (their unit)."""
+    p50, p99 = np.percentile(x, [50, 99])
+    return {"n": int(x.size), "p50": float(p50), "p99": float(p99), "max": float(x.max()),
+            "p99_over_p50": float(p99 / p50)}
+
+
+def control_cycles(seconds: float) -> dict[str, Any]:
+    """Supervisor `step` [us] per mode, pooled over the modes' scenarios."""
+    pooled: dict[str, list[np.ndarray]] = defaultdict(list)
+    sources: dict[str, list[str]] = defaultdict(list)
+    for name, window in CYCLE_SCENARIOS.items():
+        for mode, t_us in cycles(name, window or seconds).items():
+            pooled[mode].append(t_us)
+            sources[mode].append(name)
+    return {mode: {**percentiles(np.concatenate(parts)), "scenarios": sources[mode]}
+            for mode, parts in pooled.items()}
+
+
+def gain_update() -> dict[str, Any]:
+    """`GainSchedule.update` [us] along a squat-to-stand, against SciPy's exact solve."""
+    seq = sequence()
+    schedule = GainSchedule()
+    clock = time.perf_counter_ns
+    ours = []
+    for _ in range(GAIN_REPEATS):
+        schedule.reset()
+        schedule.update(*seq[0])  # the start-up exact solve, outside the loop
+        for a in seq[1:]:
+            t0 = clock()
+            schedule.update(*a)
+            ours.append((clock() - t0) / 1e3)
+    exact, err = [], []
+    schedule.reset()
+    for a in seq:
+        t0 = clock()
+        K = exact_gain(WipParams.from_robot(*a))
+        exact.append((clock() - t0) / 1e3)
+        err.append(np.linalg.norm(schedule.update(*a) - K) / np.linalg.norm(K))
+    ours_s, exact_s = percentiles(np.array(ours)), percentiles(np.array(exact))
+    return {"schedule": ours_s, "scipy_exact": exact_s,
+            "speedup_p50": exact_s["p50"] / ours_s["p50"],
+            "speedup_p99": exact_s["p99"] / ours_s["p99"],
+            "max_relative_error": float(max(err))}
+
+
+def qp_solve() -> dict[str, Any]:
+    """The crawl path's smoothing QP (`path_follower.smoothest_line`, quadprog), the
+    stack's only QP: each quadprog call [us] timed inside a real path planning."""
+    real = quadprog.solve_qp
+    out: dict[str, Any] = {}
+    for name in QP_SCENARIOS:
+        scenario = load_scenario(name)
+        times: list[float] = []
+        sizes: list[tuple[int, int]] = []
+
+        def timed(G, a, C, d, meq=0, times=times, sizes=sizes):
+            t0 = time.perf_counter_ns()
+            result = real(G, a, C, d, meq)
+            times.append((time.perf_counter_ns() - t0) / 1e3)
+            sizes.append((G.shape[0], C.shape[1]))
+            return result
+
+        with mock.patch.object(path_follower.quadprog, "solve_qp", timed):
+            for _ in range(QP_REPEATS):
+                path_follower.CrawlPath.from_scenario(scenario)
+        out[name] = {**percentiles(np.array(times)), "variables": sizes[0][0],
+                     "constraints": sizes[0][1]}
+    return out
+
+
+def realtime_factors() -> dict[str, Any]:
+    """Each built-in run whole through the runner (telemetry and metrics, no plots):
+    simulated time over wall time [-]."""
+    out = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        for name in builtin_names():
+            m = run_scenario(load_scenario(name), Path(tmp) / name, plots=False).metrics
+            out[name] = {"sim_time_s": m["sim_time_s"], "wall_time_s": m["wall_time_s"],
+                         "realtime_factor": m["realtime_factor"], "success": m["success"]}
+    return out
+
+
+def campaign(trials: int, workers: int) -> dict[str, Any]:
+    """A default-randomization local campaign of crawl_rest (5 s simulated a trial),
+    and the peak resident memory [MiB] of its largest worker."""
+    name = "crawl_rest"
+    # Linux starts a child's max RSS at its parent's RSS when it forks (before the
+    # exec of spawn), so a worker's figure is its own only above the driver's now.
+    driver_mib = _rss_mib(resource.RUSAGE_SELF)
+    with tempfile.TemporaryDirectory() as tmp:
+        t0 = time.perf_counter()
+        result = run_campaign(load_scenario(name), trials, Path(tmp) / "c", seed=0,
+                              backend="local", workers=workers, progress=False)
+        wall = time.perf_counter() - t0
+        trial_walls = np.array([json.loads((d / "metrics.json").read_text())["wall_time_s"]
+                                for d in (Path(tmp) / "c" / "trials").iterdir()])
+    per_min = 60.0 * trials / wall
+    return {"scenario": name, "trials": trials, "workers": workers, "wall_time_s": wall,
+            "trials_per_min": per_min, "minutes_for_200": 200.0 / per_min,
+            "trial_wall_s": percentiles(trial_walls),
+            "succeeded": result.summary["success"]["count"],
+            "driver_rss_at_start_mib": driver_mib,
+            "largest_worker_peak_rss_mib": _rss_mib(resource.RUSAGE_CHILDREN)}
+
+
+def _rss_mib(who: int) -> float:
+    return resource.getrusage(who).ru_maxrss / 1024.0  # Linux reports KiB
+
+
+def rows(r: dict[str, Any]) -> list[tuple[str, str, str, str]]:
+    """(benchmark, case, result, detail) lines of the table."""
+    out = []
+    for mode, s in r["control_cycle_us"].items():
+        ok = "ok" if s["p99"] <= CYCLE_TARGET_US else "OVER"
+        out.append(("control cycle", mode, f"p50 {s['p50']:.0f} us, p99 {s['p99']:.0f} us",
+                    f"{s['n']} cycles ({', '.join(s['scenarios'])}); p99/p50 "
+                    f"{s['p99_over_p50']:.1f}; max {s['max']:.0f} us; p99 <= "
+                    f"{CYCLE_TARGET_US:.0f} us: {ok}"))
+    g = r["gain_update_us"]
+    out.append(("gain update", "GainSchedule.update",
+                f"p50 {g['schedule']['p50']:.1f} us, p99 {g['schedule']['p99']:.1f} us",
+                f"{g['schedule']['n']} updates, h 0.48 -> 0.72 m; SciPy exact p50 "
+                f"{g['scipy_exact']['p50']:.0f} us, p99 {g['scipy_exact']['p99']:.0f} us: "
+                f"{g['speedup_p50']:.0f}x / {g['speedup_p99']:.0f}x faster; max rel. error "
+                f"{g['max_relative_error']:.1e}"))
+    for name, q in r["qp_solve_us"].items():
+        out.append(("QP solve", f"crawl path, {name}",
+                    f"p50 {q['p50'] / 1e3:.2f} ms, p99 {q['p99'] / 1e3:.2f} ms",
+                    f"quadprog, {q['variables']} variables, {q['constraints']} constraints, "
+                    f"{q['n']} solves; once per path at start, not in the cycle"))
+    for name, s in r["realtime_factor"].items():
+        out.append(("real-time factor", name, f"{s['realtime_factor']:.1f}x",
+                    f"{s['sim_time_s']:.0f} s simulated in {s['wall_time_s']:.1f} s"
+                    + ("" if s["success"] else "; expectations failed")))
+    c = r["campaign"]
+    t = c["trial_wall_s"]
+    out.append(("campaign", f"{c['scenario']}, {c['workers']} local workers",
+                f"{c['trials_per_min']:.0f} trials/min",
+                f"{c['trials']} trials in {c['wall_time_s']:.1f} s (one trial p50 "
+                f"{t['p50']:.2f} s, p99 {t['p99']:.2f} s); 200 trials ~ "
+                f"{c['minutes_for_200']:.1f} min"))
+    out.append(("peak memory", "this process", f"{r['peak_rss_mib']:.0f} MiB",
+                "max RSS, with every in-process run above"))
+    w, d = c["largest_worker_peak_rss_mib"], c["driver_rss_at_start_mib"]
+    out.append(("peak memory", "largest campaign worker",
+                f"{w:.0f} MiB" if w > d else f"<= {d:.0f} MiB",
+                f"max RSS of the pool's workers (the driver held {d:.0f} MiB when it "
+                "started them)"))
+    return out
+
+
+def markdown(r: dict[str, Any]) -> str:
+    h = r["host"]
+    lines = [f"Benchmarks, {h['cpus']} CPUs, Python {h['python']}, MuJoCo {h['mujoco']}; "
+             f"load average {h['load_before'][0]:.1f} before, {h['load_after'][0]:.1f} after; "
+             f"{r['wall_time_s']:.0f} s in all.", "",
+             "| benchmark | case | result | detail |", "|---|---|---|---|"]
+    lines += [f"| {a} | {b} | {c} | {d} |" for a, b, c, d in rows(r)]
+    return "\n".join(lines) + "\n"
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--seconds", type=float, default=5.0,
+                    help="simulated window per scenario for the cycle timings [s]")
+    ap.add_argument("--trials", type=int, default=16, help="campaign trials")
+    ap.add_argument("--workers", type=int, default=2, help="campaign workers")
+    ap.add_argument("--out", type=Path, default=Path("runs"), help="folder for the results")
+    args = ap.parse_args()
+    t0 = time.perf_counter()
+    host = {"cpus": os.cpu_count(), "python": platform.python_version(),
+            "mujoco": mujoco.__version__, "load_before": os.getloadavg()}
+    r: dict[str, Any] = {"host": host}
+    # The campaign first, while this process is small (see `campaign`).
+    r["campaign"] = campaign(args.trials, args.workers)
+    r["control_cycle_us"] = control_cycles(args.seconds)
+    r["gain_update_us"] = gain_update()
+    r["qp_solve_us"] = qp_solve()
+    r["realtime_factor"] = realtime_factors()
+    r["peak_rss_mib"] = _rss_mib(resource.RUSAGE_SELF)
+    host["load_after"] = os.getloadavg()
+    r["wall_time_s"] = time.perf_counter() - t0
+    table = markdown(r)
+    print(table, end="")
+    args.out.mkdir(parents=True, exist_ok=True)
+    (args.out / "benchmarks.md").write_text(table, encoding="utf-8")
+    (args.out / "benchmarks.json").write_text(json.dumps(r, indent=2) + "\n", encoding="utf-8")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,344 @@
+"""Fault injection: the schema of `disturbances.faults`, each fault's effect on the
+observation and the drives (hand-checkable numbers), and closed-loop runs in which the
+robot rides out mild faults and goes safe, logging why, on severe ones; never NaN."""
+
+from __future__ import annotations
+
+import json
+from math import radians
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+import yaml
+
+from wheelleg.control.events import Event
+from wheelleg.control.supervisor import Supervisor
+from wheelleg.control.types import Command, Mode
+from wheelleg.eval.campaign import scenario_yaml
+from wheelleg.eval.runner import prepare, run_scenario
+from wheelleg.eval.telemetry import read_telemetry
+from wheelleg.robot.joints import ACTUATED, INDEX, N_ACTUATED
+from wheelleg.scenarios import ScenarioError, load_scenario
+from wheelleg.scenarios.schema import Scenario
+from wheelleg.sim.simulation import Simulation
+
+KNEE = INDEX["left_knee"]
+
+
+def scenario(faults: list[dict[str, Any]], **extra: Any) -> Scenario:
+    """A passive robot, placed straight-legged and tipping: its readings change every
+    cycle, so a held reading shows."""
+    return Scenario.model_validate({
+        "description": "fault test", "duration_s": 2.0,
+        "robot": {"initial": {"mode": "passive", "pose": "stand", "pitch_deg": 3.0}},
+        "disturbances": {"faults": faults}, **extra})
+
+
+def placed(faults: list[dict[str, Any]], **extra: Any) -> Simulation:
+    sim = Simulation(scenario(faults, **extra))
+    sim.place(np.zeros(N_ACTUATED), radians(3.0))
+    return sim
+
+
+# --- the schema ------------------------------------------------------------------------
+
+
+def error(tmp_path: Path, fault: dict[str, Any]) -> str:
+    """The loader's one-line message for a scenario with this one fault, less the file."""
+    path = tmp_path / "f.yaml"
+    path.write_text(yaml.safe_dump({"description": "x", "duration_s": 5.0,
+                                    "disturbances": {"faults": [fault]}}), encoding="utf-8")
+    with pytest.raises(ScenarioError) as info:
+        load_scenario(str(path))
+    message = str(info.value)
+    assert "\n" not in message
+    return message.removeprefix(f"{path}: ")
+
+
+WEAK = {"kind": "joint_weak", "t_s": 1.0, "duration_s": 1.0, "joint": "left_knee",
+        "torque_scale": 0.5}
+
+
+@pytest.mark.parametrize(("fault", "expected"), [
+    ({"kind": "imu_frozen", "t_s": 1.0, "duration_s": 0.1},
+     "kind: must be one of 'imu_freeze', 'imu_dropout', 'encoder_spike', 'joint_stuck', "
+     "'joint_weak' or 'actuator_saturation', got 'imu_frozen'"),
+    ({"kind": "imu_freeze", "duration_s": 0.1}, "t_s: missing required key"),
+    ({"kind": "imu_freeze", "t_s": 1.0, "duration_s": 0.0},
+     "duration_s: must be greater than 0, got 0.0"),
+    ({"kind": "imu_freeze", "t_s": -1.0, "duration_s": 0.1}, "t_s: must be at least 0, got -1.0"),
+    ({**WEAK, "joint": None}, "joint: missing required key (kind joint_weak needs it)"),
+    ({**WEAK, "joint": "left_toe"},
+     f"joint: must be an actuated joint ({', '.join(ACTUATED)}), got 'left_toe'"),
+    ({**WEAK, "torque_scale": 1.5}, "torque_scale: must be at most 1, got 1.5"),
+    ({**WEAK, "torque_scale": -0.1}, "torque_scale: must be at least 0, got -0.1"),
+    ({**WEAK, "offset_deg": 2.0},
+     "offset_deg: not a parameter of kind joint_weak (it takes joint, torque_scale)"),
+    ({"kind": "imu_dropout", "t_s": 1.0, "duration_s": 0.1, "joint": "left_knee"},
+     "joint: not a parameter of kind imu_dropout (it takes only t_s and duration_s)"),
+    ({"kind": "actuator_saturation", "t_s": 1.0, "duration_s": 1.0},
+     "torque_scale: missing required key (kind actuator_saturation needs it)"),
+    ({"kind": "encoder_spike", "t_s": 1.0, "duration_s": 1.0, "joint": "left_knee"},
+     "offset_deg: missing required key (kind encoder_spike needs it)"),
+    ({"kind": "encoder_spike", "t_s": 1.0, "duration_s": 1.0, "joint": "left_knee",
+      "offset_deg": 400.0}, "offset_deg: must be at most 360, got 400.0"),
+    ({"kind": "encoder_spike", "t_s": 1.0, "duration_s": 1.0, "joint": "left_knee",
+      "offset_deg": 5.0, "spike_rate_hz": 0}, "spike_rate_hz: must be greater than 0, got 0"),
+    ({**WEAK, "torque": 0.5}, "torque: unknown key (did you mean 'torque_scale'?)"),
+], ids=["kind", "no-t_s", "duration-0", "t-negative", "no-joint", "bad-joint", "scale-above-1",
+        "scale-negative", "wrong-kind-param", "param-of-no-param-kind", "no-scale", "no-offset",
+        "offset-too-big", "rate-0", "unknown-key"])
+def test_bad_fault_is_one_line_naming_the_key(tmp_path: Path, fault: dict[str, Any],
+                                              expected: str) -> None:
+    assert error(tmp_path, fault) == f"disturbances.faults[0].{expected}"
+
+
+def test_faults_survive_the_campaign_trial_file(tmp_path: Path) -> None:
+    # A trial's scenario file drops unset (None) parameters; it must load back equal.
+    s = scenario([WEAK, {"kind": "imu_freeze", "t_s": 0.5, "duration_s": 0.05},
+                  {"kind": "encoder_spike", "t_s": 0.2, "duration_s": 0.3, "joint": "right_knee",
+                   "offset_deg": -3.0, "spike_rate_hz": 10.0}])
+    path = tmp_path / "unnamed.yaml"
+    path.write_text(scenario_yaml(s), encoding="utf-8")
+    assert load_scenario(path).disturbances.faults == s.disturbances.faults
+
+
+# --- effects on the observation and the drives ------------------------------------------
+
+
+def test_no_faults_no_injector_no_events() -> None:
+    sim = placed([])
+    assert sim.faults is None
+    for _ in range(10):
+        sim.observe()
+        sim.apply(Command())
+        sim.step()
+    assert sim.events == []
+
+
+@pytest.mark.parametrize("kind", ["imu_freeze", "imu_dropout"])
+def test_held_imu_repeats_the_last_reading_for_exactly_the_window(kind: str) -> None:
+    sim = placed([{"kind": kind, "t_s": 0.1, "duration_s": 0.05}])
+    seen, truth, age = [], [], []
+    for _ in range(200):
+        obs = sim.observe()
+        seen.append(np.concatenate((obs.imu_quat, obs.imu_gyro_radps, obs.imu_accel_mps2)))
+        sd = sim.data.sensordata
+        truth.append(np.concatenate((sd[sim._quat], sd[sim._gyro], sd[sim._acc])))
+        age.append(sim.faults.imu_age_s)
+        sim.apply(Command())
+        sim.step()
+    seen, truth, age = np.array(seen), np.array(truth), np.array(age)
+    # Cycles 100..149 (t = 0.100..0.149 s) repeat cycle 99's reading exactly ...
+    np.testing.assert_array_equal(seen[100:150], np.repeat(truth[99:100], 50, axis=0))
+    # ... while the robot tips: the true gyro moved on.
+    assert np.abs(truth[149, 5] - truth[99, 5]) > 1e-3
+    np.testing.assert_array_equal(seen[:100], truth[:100])
+    np.testing.assert_array_equal(seen[150:], truth[150:])
+    if kind == "imu_dropout":
+        # The driver knows the reading is old: 1 ms in the first held cycle, then + 1 ms.
+        np.testing.assert_allclose(age[100:150], np.arange(1, 51) * 1e-3, atol=1e-9)
+    else:
+        assert not age.any()  # a frozen IMU looks fresh
+    assert [(round(e.t_s, 6), e.kind, e.data["phase"]) for e in sim.events] == [
+        (0.1, "fault", "start"), (0.15, "info", "end")]
+
+
+def test_encoder_offset_reaches_the_controller_and_the_drive() -> None:
+    sim = placed([{"kind": "encoder_spike", "t_s": 0.0, "duration_s": 1.0, "joint": "left_knee",
+                   "offset_deg": 2.0}])
+    obs = sim.observe()
+    true_q = sim.data.qpos[sim.qadr]
+    expected = true_q.copy()
+    expected[KNEE] += radians(2.0)
+    np.testing.assert_allclose(obs.q, expected, atol=1e-12)
+    # MuJoCo's sensor data is left alone: the observation got a new array.
+    np.testing.assert_allclose(sim.data.sensordata[sim._q], true_q, atol=1e-12)
+    # Position control to the true angle: the drive, on the same encoder, pushes back
+    # by kp times the 2 degree error: -100 N m/rad x 0.0349 rad = -3.49 N m.
+    cmd = Command()
+    cmd.kp[KNEE], cmd.q_ref[KNEE] = 100.0, true_q[KNEE]
+    sim.apply(cmd)
+    assert sim.tau[KNEE] == pytest.approx(-100.0 * radians(2.0), rel=1e-9)
+
+
+def test_encoder_spikes_are_single_readings_at_the_rate_drawn_from_the_seed() -> None:
+    fault = {"kind": "encoder_spike", "t_s": 0.0, "duration_s": 1.0, "joint": "left_knee",
+             "offset_deg": -5.0, "spike_rate_hz": 50.0}
+
+    def spikes(seed: int) -> tuple[np.ndarray, list[Event]]:
+        sim = placed([fault], seed=seed)
+        err = []
+        for _ in range(1000):
+            obs = sim.observe()
+            err.append(obs.q - sim.data.sensordata[sim._q])
+            sim.apply(Command())
+            sim.step()
+        sim.observe()  # the window closes
+        return np.array(err), sim.events
+
+    err, events = spikes(1)
+    hit = err[:, KNEE] != 0.0
+    np.testing.assert_allclose(err[hit, KNEE], radians(-5.0), atol=1e-12)
+    assert not err[:, np.arange(N_ACTUATED) != KNEE].any()
+    # 50 Hz over 1000 cycles: 50 expected, the binomial's sd is about 7.
+    assert 25 < hit.sum() < 80
+    assert events[-1].data["spikes"] == hit.sum()
+    assert np.array_equal(spikes(1)[0][:, KNEE] != 0, hit)
+    assert not np.array_equal(spikes(2)[0][:, KNEE] != 0, hit)
+
+
+def test_weak_and_saturated_drives_give_their_share_of_the_limit() -> None:
+    sim = placed([{"kind": "joint_weak", "t_s": 0.0, "duration_s": 1.0, "joint": "left_knee",
+                   "torque_scale": 0.5},
+                  {"kind": "joint_weak", "t_s": 0.0, "duration_s": 1.0, "joint": "right_elbow",
+                   "torque_scale": 0.0},
+                  {"kind": "actuator_saturation", "t_s": 0.5, "duration_s": 0.5,
+                   "torque_scale": 0.2}])
+    sim.observe()
+    right_knee = INDEX["right_knee"]
+    cmd = Command()
+    cmd.tau_ff[KNEE] = cmd.tau_ff[right_knee] = 240.0  # under the knees' 250 N m
+    sim.apply(cmd)
+    # At rest: the left knee gives half of 250 N m, the right one all that is asked.
+    assert sim.tau[KNEE] == pytest.approx(125.0)
+    assert sim.tau[right_knee] == pytest.approx(240.0)
+    assert sim.drives.saturated[KNEE] and not sim.drives.saturated[right_knee]
+    assert cmd.tau_ff[KNEE] == 240.0  # the controller's command is not touched
+    # Later, every drive at 20 % too, each asked far more than it has: scales multiply.
+    for _ in range(500):
+        sim.apply(Command())
+        sim.step()
+    big = Command(tau_ff=np.full(N_ACTUATED, 1e4))
+    q, dq = sim.data.sensordata[sim._q], sim.data.sensordata[sim._dq]
+    full = sim.drives.torques(big, q, dq).copy()  # the healthy drives, same state
+    sim.apply(big)
+    scale = np.full(N_ACTUATED, 0.2)
+    scale[KNEE], scale[INDEX["right_elbow"]] = 0.1, 0.0
+    np.testing.assert_allclose(sim.tau, scale * full, rtol=1e-12, atol=1e-12)
+
+
+def test_stuck_joint_holds_under_its_full_torque_then_frees() -> None:
+    sim = placed([{"kind": "joint_stuck", "t_s": 0.1, "duration_s": 0.3, "joint": "left_knee"}])
+    cmd = Command()
+    cmd.tau_ff[KNEE] = 250.0  # the knee drive's whole torque, bending the knee
+    q = []
+    for _ in range(700):
+        sim.observe()
+        sim.apply(cmd)
+        sim.step()
+        q.append(sim.data.qpos[sim.qadr[KNEE]])
+    q = np.array(q)
+    seized = sim.events[0].data["angle_rad"]
+    assert q[98] < seized < q[101]  # it seized where it was at 0.1 s, moving
+    assert np.abs(q[110:399] - seized).max() < 2e-3
+    assert q[699] - q[399] > 0.2  # free again: 250 N m bends it
+
+
+# --- closed loop -----------------------------------------------------------------------
+
+
+def closed_loop(s: Scenario, seconds: float) -> tuple[Simulation, Supervisor, list[Event],
+                                                        dict[str, np.ndarray]]:
+    """Run the loop as the runner does; every event, and a trace of the true state."""
+    sim, supervisor, timeline = prepare(s)
+    events: list[Event] = []
+    trace: dict[str, list[Any]] = {"base_z_m": [], "tau": [], "estimate": [], "mode": []}
+    for _ in range(round(seconds / sim.dt)):
+        obs = sim.observe()
+        cmd = supervisor.step(obs, timeline.at(obs.time_s))
+        sim.apply(cmd)
+        sim.step()
+        events += sim.events + supervisor.events
+        sim.events.clear()
+        supervisor.events.clear()
+        trace["base_z_m"].append(sim.data.qpos[2])
+        trace["tau"].append(sim.tau.copy())
+        trace["estimate"].append(supervisor.estimate.copy())
+        trace["mode"].append(supervisor.mode)
+        assert not sim.diverged
+    return sim, supervisor, events, {k: np.array(v) for k, v in trace.items()}
+
+
+def balancing(faults: list[dict[str, Any]], **initial: Any) -> Scenario:
+    return Scenario.model_validate({
+        "description": "balance with faults", "duration_s": 10.0,
+        "robot": {"initial": {"mode": "balance", "pose": "stand", **initial}},
+        "operator": {"timeline": [{"t_s": 0.3, "v_mps": 1.0, "ramp_s": 0.5}]},
+        "disturbances": {"faults": faults}})
+
+
+def test_balance_rides_out_a_50_ms_imu_freeze_while_accelerating() -> None:
+    s = balancing([{"kind": "imu_freeze", "t_s": 0.6, "duration_s": 0.05}])
+    _, supervisor, events, trace = closed_loop(s, 2.5)
+    assert (trace["mode"] == Mode.BALANCE).all()
+    assert trace["base_z_m"].min() > 0.7  # upright throughout
+    assert np.isfinite(trace["tau"]).all() and np.isfinite(trace["estimate"]).all()
+    assert abs(supervisor.estimate[6] - 1.0) < 0.05  # and at its 1 m/s
+    assert [e.kind for e in events] == ["fault", "info"]
+
+
+def test_balance_rides_out_a_knee_at_a_quarter_of_its_torque(tmp_path: Path) -> None:
+    result = run_scenario(load_scenario("fault_weak_knee"), tmp_path, plots=False)
+    assert result.metrics["success"], result.metrics["expectations"]
+    tel = read_telemetry(tmp_path / "telemetry.parquet")
+    numeric = [k for k, v in tel.items() if np.issubdtype(v.dtype, np.floating)]
+    assert all(np.isfinite(tel[k]).all() for k in numeric)
+    weak, healthy = np.abs(tel["tau_left_knee"]), np.abs(tel["tau_right_knee"])
+    faulted = tel["time_s"] >= 0.5
+    # The left knee is held to 25 % of 250 N m and needs it all for a while (the squat
+    # takes 64 N m); the right one takes more; the torso rolls under 3 degrees.
+    assert weak[faulted].max() <= 62.5 + 1e-9
+    assert np.count_nonzero(weak[faulted] > 62.4) > 500
+    assert healthy[faulted].max() > 70.0
+    assert np.abs(tel["torso_roll_rad"]).max() < 0.05
+
+
+SEVERE = {
+    "knee at 20 %, rising from a squat": (
+        balancing([{"kind": "joint_weak", "t_s": 0.3, "duration_s": 5.0, "joint": "left_knee",
+                    "torque_scale": 0.2}], pose="squat", com_height_m=0.48), 2.5),
+    "1 s IMU freeze": (balancing([{"kind": "imu_freeze", "t_s": 0.6, "duration_s": 1.0}]), 2.0),
+    "seized wheel": (balancing([{"kind": "joint_stuck", "t_s": 0.6, "duration_s": 5.0,
+                                 "joint": "left_wheel"}]), 2.5),
+}
+
+
+@pytest.mark.parametrize("case", list(SEVERE))
+def test_balance_goes_safe_on_a_severe_fault_and_says_why(case: str) -> None:
+    s, seconds = SEVERE[case]
+    _, supervisor, events, trace = closed_loop(s, seconds)
+    assert supervisor.mode is Mode.SAFE
+    injected, detected = (e for e in events if e.kind == "fault")
+    assert injected.data["injected"] and injected.t_s == pytest.approx(s.disturbances.faults[0].t_s)
+    assert "fall detected" in detected.message and detected.t_s > injected.t_s
+    assert np.isfinite(trace["tau"]).all() and np.isfinite(trace["estimate"]).all()
+    # The frozen IMU hides the fall until it comes back (1.6 s): then it is seen at once.
+    if case == "1 s IMU freeze":
+        assert detected.t_s == pytest.approx(1.6, abs=2e-3)
+
+
+def test_kneel_rides_out_a_push_during_its_fall(tmp_path: Path) -> None:
+    result = run_scenario(load_scenario("push_during_kneel"), tmp_path, plots=False)
+    assert result.metrics["success"], result.metrics["expectations"]
+    events = [json.loads(line) for line in (tmp_path / "events.jsonl").read_text().splitlines()]
+    phases = {e["data"].get("phase"): e["t_s"] for e in events if e["kind"] == "info"}
+    push = load_scenario("push_during_kneel").disturbances.pushes[0]
+    assert phases["fall"] < push.t_s < phases["land"]  # the push lands mid-fall
+
+
+def test_a_harder_push_during_the_kneeling_fall_ends_safe() -> None:
+    # From the lowered squat, so the fall starts at 0.45 s; 20 N s from the front at 0.7 s.
+    s = Scenario.model_validate({
+        "description": "hard push while kneeling down", "duration_s": 3.0,
+        "robot": {"initial": {"mode": "balance", "pose": "squat", "com_height_m": 0.36}},
+        "operator": {"timeline": [{"t_s": 0.2, "request": "kneel"}]},
+        "disturbances": {"pushes": [{"t_s": 0.7, "force_n": [-200.0, 0.0, 0.0],
+                                     "duration_s": 0.1, "point_m": [0.0, 0.0, 0.25]}]}})
+    _, supervisor, events, trace = closed_loop(s, 2.0)
+    assert supervisor.mode is Mode.SAFE
+    fault = next(e for e in events if e.kind == "fault")
+    assert "kneel failed" in fault.message and fault.data == {"from": "kneel", "to": "safe"}
+    assert np.isfinite(trace["tau"]).all() and np.isfinite(trace["estimate"]).all()
