@@ -58,7 +58,10 @@ class EventLog:
         self._f = path.open("w", encoding="utf-8")
 
     def write(self, event: Event) -> None:
-        self._f.write(json.dumps(asdict(event)) + "\n")
+        row = asdict(event)
+        # To the microsecond: MuJoCo's clock sums 1 ms steps and gathers rounding noise.
+        row["t_s"] = round(row["t_s"], 6)
+        self._f.write(json.dumps(row) + "\n")
         self._f.flush()
 
     def close(self) -> None:
