@@ -84,7 +84,13 @@ def _fixed_length(n: int) -> BeforeValidator:
 
 Vec2 = Annotated[tuple[float, float], _fixed_length(2)]
 Vec3 = Annotated[tuple[float, float, float], _fixed_length(3)]
-PositiveVec3 = Annotated[tuple[PositiveFloat, PositiveFloat, PositiveFloat], _fixed_length(3)]
+WORLD_SIZE_M = 1000.0
+"""Bound on every length and position in a world [m]: a kilometre is far beyond any
+experiment here, and much larger shapes break MuJoCo's inertia checks."""
+Length = Annotated[float, Field(gt=0, le=WORLD_SIZE_M)]
+Coordinate = Annotated[float, Field(ge=-WORLD_SIZE_M, le=WORLD_SIZE_M)]
+LengthVec3 = Annotated[tuple[Length, Length, Length], _fixed_length(3)]
+CoordinateVec3 = Annotated[tuple[Coordinate, Coordinate, Coordinate], _fixed_length(3)]
 
 
 class StrictModel(BaseModel):
@@ -119,8 +125,8 @@ class Ground(StrictModel):
 class PlanarPose(StrictModel):
     """A position and heading on the ground plane."""
 
-    x_m: float = Field(0.0, description="World x [m].")
-    y_m: float = Field(0.0, description="World y [m].")
+    x_m: Coordinate = Field(0.0, description="World x [m].")
+    y_m: Coordinate = Field(0.0, description="World y [m].")
     yaw_deg: float = Field(0.0, description="Heading from +x, positive counter-clockwise [deg].")
 
 
@@ -128,8 +134,8 @@ class TunnelSegment(StrictModel):
     """One piece of a tunnel's centreline: EITHER `straight_m` OR `arc_radius_m` and
     `angle_deg`."""
 
-    straight_m: PositiveFloat | None = Field(None, description="Straight length [m].")
-    arc_radius_m: PositiveFloat | None = Field(None, description="Centreline radius [m].")
+    straight_m: Length | None = Field(None, description="Straight length [m].")
+    arc_radius_m: Length | None = Field(None, description="Centreline radius [m].")
     angle_deg: float | None = Field(
         None, description="Angle turned, positive turns left, 0 < |angle| <= 360 [deg]."
     )
@@ -167,9 +173,9 @@ class Tunnel(StrictModel):
     start: PlanarPose = Field(
         default_factory=PlanarPose, description="Entrance centre and heading."
     )
-    clearance_m: PositiveFloat = Field(description="Floor to ceiling [m].")
-    width_m: PositiveFloat = Field(description="Wall to wall, inside [m].")
-    wall_thickness_m: PositiveFloat = Field(0.05, description="Thickness of walls and ceiling [m].")
+    clearance_m: Length = Field(description="Floor to ceiling [m].")
+    width_m: Length = Field(description="Wall to wall, inside [m].")
+    wall_thickness_m: Length = Field(0.05, description="Thickness of walls and ceiling [m].")
     segments: list[TunnelSegment] = Field(
         min_length=1, description="Centreline pieces, in order from the entrance."
     )
@@ -190,17 +196,17 @@ class Tunnel(StrictModel):
 class Box(StrictModel):
     """A fixed box obstacle."""
 
-    pos_m: Vec3 = Field(description="Centre in the world [m].")
-    size_m: PositiveVec3 = Field(description="Full extents along its x, y, z [m].")
+    pos_m: CoordinateVec3 = Field(description="Centre in the world [m].")
+    size_m: LengthVec3 = Field(description="Full extents along its x, y, z [m].")
     yaw_deg: float = Field(0.0, description="Rotation about world z [deg].")
 
 
 class Slope(StrictModel):
     """A ramp rising along +x from `start_x_m`, centred on y = 0."""
 
-    start_x_m: float = Field(description="World x where the ramp starts [m].")
-    length_m: PositiveFloat = Field(description="Horizontal length [m].")
-    width_m: PositiveFloat = Field(description="Extent along y [m].")
+    start_x_m: Coordinate = Field(description="World x where the ramp starts [m].")
+    length_m: Length = Field(description="Horizontal length [m].")
+    width_m: Length = Field(description="Extent along y [m].")
     angle_deg: float = Field(
         gt=-30, lt=30, description="Incline, positive rises along +x, |angle| < 30 [deg]."
     )
