@@ -134,7 +134,7 @@ def mutated(draw, base: dict[str, Any], frozen: tuple = (), ops: tuple = OPS) ->
         if ops == ("number",):
             places = [p for p in places if isinstance(_get(doc, p), int | float)]
         # Uniform over the places: sampled_from would favour the first ones.
-        path = draw(st.randoms(use_true_random=True)).choice(places)
+        path = draw(st.randoms(use_true_random=False)).choice(places)
         op = draw(st.sampled_from(ops))
         target = _get(doc, path)
         if op == "unknown" and isinstance(target, dict):
@@ -252,7 +252,7 @@ def run_documents(draw) -> Any:
     base["robot"]["initial"]["mode"], base["robot"]["initial"]["pose"] = draw(
         st.sampled_from(STARTS))
     # Half the cases change numbers only, so that many reach the simulation.
-    rnd = draw(st.randoms(use_true_random=True))
+    rnd = draw(st.randoms(use_true_random=False))
     doc = draw(mutated(base, ("duration_s",), ("number",) if rnd.random() < 0.5 else OPS))
     if isinstance(doc, dict):  # whatever else changed, a valid case stays tiny
         bad = rnd.random() < 0.2

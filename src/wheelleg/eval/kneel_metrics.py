@@ -40,7 +40,8 @@ def kneel_metrics(tel: dict[str, np.ndarray], scenario: Scenario) -> dict[str, A
     kneeling that follows (the run's end, or when a mission goes on to crawl):
 
     - `kneel_com_x_m`: P_CoM_x in Sigma_w once kneeling, the mean over the last
-      `FINAL_WINDOW_S` [m] (the paper reports > 0.078 m);
+      `FINAL_WINDOW_S` [m] (the paper reports > 0.078 m; None when the run ends before
+      the request);
     - `stable_region_m`: [p_min_x, p_max_x] of (24) for the simulated robot's geometry [m];
     - `kneel_region_margin_m`: distance of `kneel_com_x_m` to the nearer bound [m];
     - `impact_vx_mps`, `impact_vz_mps`: CoM velocity in Sigma_w at the first knee contact
@@ -62,7 +63,9 @@ def kneel_metrics(tel: dict[str, np.ndarray], scenario: Scenario) -> dict[str, A
     after = (t >= t0) & (t < t_end)
     p_min, p_max = stable_region(true_params(scenario))
     final = after & (t >= t_end - FINAL_WINDOW_S)
-    com_x, com_z = float(tel["com_x_m"][final].mean()), float(tel["com_z_m"][final].mean())
+    # None when the run ends before the request: there is no kneeling to measure.
+    com_x = float(tel["com_x_m"][final].mean()) if final.any() else None
+    com_z = float(tel["com_z_m"][final].mean()) if final.any() else None
     wrists = [k for k in tel if k.startswith("foot_") and "wrist_wheel" in k and k.endswith("_z_m")]
     touching = np.zeros(len(t), dtype=bool)
     for k in wrists:
@@ -70,13 +73,13 @@ def kneel_metrics(tel: dict[str, np.ndarray], scenario: Scenario) -> dict[str, A
     out: dict[str, Any] = {
         "kneel_com_x_m": com_x,
         "stable_region_m": [p_min, p_max],
-        "kneel_region_margin_m": min(com_x - p_min, p_max - com_x),
+        "kneel_region_margin_m": None if com_x is None else min(com_x - p_min, p_max - com_x),
         "impact_vx_mps": None, "impact_vz_mps": None, "knee_impact_force_peak_N": None,
         "settle_time_s": None,
         "wrist_wheel_contacts": episodes(touching & after),
     }
     contact = np.flatnonzero((tel["contacts_knee"] > 0) & after)
-    if not contact.size:
+    if not contact.size:  # (also whenever com_x is None: `final` lies within `after`)
         return out
     i = contact[0]
     out["impact_vx_mps"] = float(tel["com_vx_mps"][i])
