@@ -35,10 +35,14 @@ def kneeling(tel: dict[str, np.ndarray], placed_kneeling: bool = False) -> np.nd
     mode change, whatever holds the pose."""
     out = np.isin(tel["mode"], list(KNEELING_MODES))
     if placed_kneeling:
-        mode = tel["mode"]
-        change = np.flatnonzero(mode[1:] != mode[:-1])
-        out[: change[0] + 1 if change.size else len(out)] = True
+        starts = mode_starts(tel["mode"])
+        out[: starts[1] if len(starts) > 1 else len(out)] = True
     return out
+
+
+def mode_starts(mode: np.ndarray) -> list[int]:
+    """Indices of the cycles where a mode starts: 0, then every change."""
+    return [0, *(np.flatnonzero(mode[1:] != mode[:-1]) + 1).tolist()]
 
 
 def fall_time(tel: dict[str, np.ndarray], placed_kneeling: bool = False) -> float | None:
@@ -74,7 +78,7 @@ def support_margins(tel: dict[str, np.ndarray], every: int = 10) -> np.ndarray:
 def mode_changes(tel: dict[str, np.ndarray]) -> list[dict[str, Any]]:
     """The mode log: [{t, mode}] at the start and at every change."""
     mode = tel["mode"]
-    idx = [0, *np.flatnonzero(mode[1:] != mode[:-1]) + 1]
+    idx = mode_starts(mode)
     return [{"t": float(tel["time_s"][i]), "mode": str(mode[i])} for i in idx]
 
 
