@@ -8,7 +8,7 @@ from math import cos, pi, radians, sin
 import numpy as np
 import pytest
 
-from wheelleg.control.odometry import Odometry, Pose2D, crawl_heading
+from wheelleg.control.odometry import HEADING_CALIBRATION_S, Odometry, Pose2D, crawl_heading
 from wheelleg.control.path_follower import (
     DECEL_MPS2,
     LOOKAHEAD_M,
@@ -174,6 +174,29 @@ def test_odometry_rolls_the_wheels_along_the_heading():
     assert odo.pose.x_m == pytest.approx(1.0, abs=1e-9)
     assert odo.pose.y_m == pytest.approx(2.0 + 2.0 * R_W * 1.0, rel=1e-3)
     assert odo.distance_m == pytest.approx(2.0 * R_W, rel=1e-3)
+
+
+def test_odometry_averages_its_heading_reference_while_turning():
+    """A first IMU sample 5 mrad off, 2 mrad of noise on every other, and the robot
+    turning at 0.2 rad/s meanwhile: after the calibration window a noiseless reading
+    gives the heading within 0.5 mrad (a single-sample reference keeps all 5 mrad)."""
+    from dataclasses import replace
+
+    from scipy.spatial.transform import Rotation
+
+    rng = np.random.default_rng(1)
+    rate = 0.2
+    odo = Odometry(DEFAULT)
+    n = round(HEADING_CALIBRATION_S / 1e-3) + 200
+    for k in range(n):
+        t = k * 1e-3
+        true = observation(t, rate * t, 0.0)
+        # Body rates of a turn about the world vertical: R^T (0, 0, rate).
+        R = Rotation.from_quat(true.imu_quat, scalar_first=True).as_matrix()
+        noise = {0: 0.005, n - 1: 0.0}.get(k, 0.002 * rng.standard_normal())
+        odo.update(replace(observation(t, rate * t + noise, 0.0),
+                           imu_gyro_radps=R.T @ np.array([0.0, 0.0, rate])))
+    assert abs(odo.heading_rad - rate * (n - 1) * 1e-3) < 5e-4
 
 
 def test_odometry_sees_the_legs_swung_by_the_hip_roll():

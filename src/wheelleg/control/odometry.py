@@ -9,14 +9,19 @@ Frames. The map frame is the operator's (the scenario world): the odometry start
 the pose it is given there. While crawling the torso's z axis points forward (head
 first, `wheelleg.models.crawl_kinematics`), so the heading is that axis's direction
 on the ground plane, free of the gimbal lock a roll-pitch-yaw reading has at 90 deg
-of pitch. Each leg swings about its vertical hip-roll axis by `SIDE_SIGN * q_roll`
-(to the left for +), which turns its wheel's heading right by as much.
+of pitch. The IMU heading that stands for the start pose's is averaged over the first
+`HEADING_CALIBRATION_S`, the gyro carrying the turns meanwhile: one attitude sample errs
+by the IMU's noise, and a constant heading error walks the robot sideways off its line
+(5 mrad: 3 cm after 6 m). Each leg swings about its vertical hip-roll axis by
+`SIDE_SIGN * q_roll` (to the left for +), which turns its wheel's heading right by as
+much.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 from math import atan2, cos, pi, sin
+from typing import NamedTuple
 
 import numpy as np
 
@@ -38,11 +43,43 @@ class Pose2D:
     """Counter-clockwise from the map's x axis [rad]."""
 
 
+HEADING_CALIBRATION_S = 0.5
+"""Time over which the heading reference is averaged after a reset [s] (assumed: the
+attitude noise, up to 2 mrad a sample, averages down 20-fold in 500 samples, while a
+gyro bias of 2 mrad/s adds less than 1 mrad)."""
+
+
 def crawl_heading(imu_quat: np.ndarray) -> float:
     """Heading [rad] of the crawling torso's forward (z) axis from the IMU attitude
     (w, x, y, z): the direction of the third column of the rotation matrix."""
     w, x, y, z = imu_quat
     return atan2(2.0 * (y * z - w * x), 2.0 * (x * z + w * y))
+
+
+def yaw_rate(imu_quat: np.ndarray, imu_gyro_radps: np.ndarray) -> float:
+    """Rate [rad/s] about the world's vertical from the IMU attitude (w, x, y, z) and
+    body rates: the third row of the rotation matrix times the rates."""
+    w, x, y, z = imu_quat
+    gx, gy, gz = imu_gyro_radps
+    return (2.0 * (x * z - w * y) * gx + 2.0 * (y * z + w * x) * gy
+            + (1.0 - 2.0 * (x * x + y * y)) * gz)
+
+
+class _HeadingCalibration(NamedTuple):
+    """The heading reference being averaged."""
+
+    first_rad: float
+    """The first IMU heading sample [rad]."""
+    start_heading_rad: float
+    """The start pose's heading [rad]."""
+    until_s: float
+    """When the averaging ends [s]."""
+    turned_rad: float = 0.0
+    """Yaw turned since the first sample, by the gyro [rad]."""
+    offsets_rad: float = 0.0
+    """Sum of the samples' offsets from the first, less the turn [rad]."""
+    n: int = 1
+    """Samples so far."""
 
 
 def _wrap(angle: float) -> float:
@@ -68,6 +105,7 @@ class Odometry:
         self._heading = self.start_pose.heading_rad
         self._imu_heading0 = 0.0
         self._t = None
+        self._calibration: _HeadingCalibration | None = None
         self._offset = (0.0, 0.0)
         self._wheel_dir = (1.0, 0.0)
         self.distance_m = 0.0
@@ -77,10 +115,24 @@ class Odometry:
         """Start dead reckoning at `pose` (default: the start pose) from this
         observation's posture and IMU heading."""
         pose = pose or self.start_pose
-        self._imu_heading0 = crawl_heading(obs.imu_quat) - pose.heading_rad
+        first = crawl_heading(obs.imu_quat)
+        self._imu_heading0 = first - pose.heading_rad
+        self._calibration = _HeadingCalibration(first, pose.heading_rad,
+                                                obs.time_s + HEADING_CALIBRATION_S)
         self._heading = pose.heading_rad
         self._place(obs, pose.x_m, pose.y_m)
         self.distance_m = 0.0
+
+    def _calibrate(self, obs: Observation, dt: float) -> None:
+        """One more sample of the heading reference: this reading less the yaw turned
+        since the reset, by the gyro."""
+        c = self._calibration
+        turned = c.turned_rad + yaw_rate(obs.imu_quat, obs.imu_gyro_radps) * dt
+        offsets = c.offsets_rad + _wrap(crawl_heading(obs.imu_quat) - turned - c.first_rad)
+        n = c.n + 1
+        self._imu_heading0 = c.first_rad + offsets / n - c.start_heading_rad
+        self._calibration = (None if obs.time_s >= c.until_s
+                             else c._replace(turned_rad=turned, offsets_rad=offsets, n=n))
 
     def resume(self, obs: Observation) -> None:
         """Carry on after a time without updates: the torso origin stays where it was
@@ -121,6 +173,8 @@ class Odometry:
             return
         dt = obs.time_s - self._t
         self._t = obs.time_s
+        if self._calibration is not None:
+            self._calibrate(obs, dt)
         self._heading = _wrap(crawl_heading(obs.imu_quat) - self._imu_heading0)
         q, dq = obs.q.tolist(), obs.dq.tolist()
         _, gy, gz = obs.imu_gyro_radps.tolist()
