@@ -8,12 +8,15 @@ import numpy as np
 import pytest
 
 from wheelleg.control.balance import BalanceConfig, FlatReference
+from wheelleg.control.posture import balanced_stance
 from wheelleg.eval.runner import run_scenario
 from wheelleg.eval.telemetry import read_telemetry
 from wheelleg.models.wheeled_inverted_pendulum import DecoupledLinearization, WipParams
+from wheelleg.robot.dynamics import Dynamics
 from wheelleg.robot.joints import ACTUATED
 from wheelleg.robot.params import DEFAULT, GRAVITY_MPS2
 from wheelleg.scenarios.schema import Scenario
+from wheelleg.sim.simulation import true_params
 
 
 def run(tmp_path, duration: float, **keys):
@@ -66,6 +69,9 @@ def test_changes_height_keeping_the_com_over_the_axle(tmp_path):
     assert not metrics["fell"]
     assert tel["com_z_m"][-1] == pytest.approx(0.55, abs=2e-3)
     assert np.abs(tel["com_x_m"]).max() < 5e-3
+    # On the nominal robot its model's height is the true one.
+    assert metrics["com_height_model_end_m"] == pytest.approx(metrics["com_height_end_m"],
+                                                              abs=5e-4)
 
 
 def test_unreachable_height_and_stand_are_refused(tmp_path):
@@ -143,3 +149,26 @@ def test_height_metrics_judge_the_motion_not_the_settling_or_a_push():
     assert m["com_x_max_abs_m"] == 0.0
     x[(t > 9.0) & (t < 9.1)] = 0.004  # a wobble of the motion itself counts
     assert height_metrics(tel, scenario)["com_x_max_abs_m"] == pytest.approx(0.004)
+
+
+def test_model_com_height_leaves_out_the_robots_own_model_error():
+    """The nominal model at the stance for 0.72 m says 0.72 m, while a robot with 1 %
+    shorter links stands lower at it: by its model error, which the metric leaves out."""
+    from wheelleg.eval.balance_metrics import model_com_height
+
+    nominal = Dynamics()
+    q = balanced_stance(0.72, nominal)
+    n = 200
+    tel = {f"q_{name}": np.full(n, q[i]) for i, name in enumerate(ACTUATED)}
+    tel |= {"torso_roll_rad": np.zeros(n), "torso_pitch_rad": np.zeros(n)}
+    assert model_com_height(tel, np.ones(n, dtype=bool)) == pytest.approx(0.72, abs=5e-4)
+    short = Scenario.model_validate({
+        "description": "short", "duration_s": 1.0,
+        "robot": {"perturbation": {"link_length_scale": 0.99}}})
+    robot = Dynamics(true_params(short))
+    robot.update(np.array((1.0, 0.0, 0.0, 0.0)), q)
+    assert robot.body_com()[2] < 0.72 - 0.004
+    # Leaning back by 0.1 rad: the model's height follows the posture, not the bound.
+    tel["torso_pitch_rad"][:] = -0.1
+    leaned = model_com_height(tel, np.ones(n, dtype=bool))
+    assert leaned == pytest.approx(0.72 * np.cos(0.1), abs=1e-3)

@@ -5,8 +5,11 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
+import pinocchio as pin
 
 from wheelleg.eval.metrics import fall_time
+from wheelleg.robot.dynamics import Dynamics
+from wheelleg.robot.joints import ACTUATED
 
 TRANSIENT_S = 1.0
 """Time after a setpoint change (and its ramp) left out of tracking errors [s]."""
@@ -17,6 +20,11 @@ RECOVERED_THETA_RAD = 0.1
 within this [rad] and the robot has not fallen."""
 RECOVERED_SPEED_MPS = 0.2
 """... and the robot rolls slower than this [m/s]."""
+HEIGHT_WINDOW_S = 0.5
+"""The start height is the mean over this long before the first height command, the
+end height over the run's last this long [s]."""
+MODEL_HEIGHT_SAMPLES = 50
+"""Rows of each window the nominal model is evaluated at (`model_com_height`)."""
 PUSH_RECOVERY_S = 2.0
 """Time after a push left out of the CoM stillness metrics [s]: the balance loop's
 slowest pole is about 1.4 rad/s, so 2 s covers most of the recovery."""
@@ -65,18 +73,26 @@ def tracking_metrics(tel: dict[str, np.ndarray], scenario) -> dict[str, Any]:
     }
 
 
+def _height_windows(tel: dict[str, np.ndarray], scenario) -> tuple[float, np.ndarray,
+                                                                   np.ndarray]:
+    """The first height command's time [s], and the start and end windows' rows."""
+    t = tel["time_s"]
+    t0 = min(e.t_s for e in scenario.operator.timeline if e.com_height_m is not None)
+    before = (t < t0) & (t >= t0 - HEIGHT_WINDOW_S)
+    if not before.any():
+        before = t <= t[0]
+    return t0, before, t > t[-1] - HEIGHT_WINDOW_S
+
+
 def height_metrics(tel: dict[str, np.ndarray], scenario) -> dict[str, Any]:
     """Figures 19-20: the CoM height change and how still the CoM stays over the axle
     while it happens, from the first height command to the end of the run (the start
-    height is the mean of the 0.5 s before that command). Stillness is the body motion
+    and end heights are means over `HEIGHT_WINDOW_S`). Stillness is the body motion
     controller's: `PUSH_RECOVERY_S` after each push (a disturbance, judged by the push
     metrics) is left out of `com_x_max_abs_m` and `vx_max_abs_mps`."""
     t = tel["time_s"]
-    t0 = min(e.t_s for e in scenario.operator.timeline if e.com_height_m is not None)
-    before = (t < t0) & (t >= t0 - 0.5)
-    if not before.any():
-        before = t <= t[0]
-    during, last = t >= t0, t > t[-1] - 0.5
+    t0, before, last = _height_windows(tel, scenario)
+    during = t >= t0
     for p in scenario.disturbances.pushes:
         during &= ~((t >= p.t_s) & (t < p.t_s + p.duration_s + PUSH_RECOVERY_S))
     vx = world_com_velocity(tel)
@@ -87,6 +103,40 @@ def height_metrics(tel: dict[str, np.ndarray], scenario) -> dict[str, Any]:
         "com_x_final_m": float(tel["com_x_m"][last].mean()),
         "vx_max_abs_mps": float(np.abs(vx[during]).max()),
     }
+
+
+def model_com_height(tel: dict[str, np.ndarray], rows: np.ndarray,
+                     dynamics: Dynamics | None = None) -> float:
+    """Mean CoM height above the wheel axis [m] that the nominal robot model gives at
+    the true posture (joint angles, torso roll and pitch) of the telemetry `rows`
+    (a boolean mask), over at most `MODEL_HEIGHT_SAMPLES` of them.
+
+    It is the CoM height a real robot reports, the one Figure 20 plots: its model on its
+    encoders and IMU. On the nominal robot it is the true height; on a robot whose
+    masses and lengths differ from the model's, it leaves that model error out, which
+    no controller without a CoM sensor could correct and `com_height_end_m` keeps in.
+    """
+    dyn = dynamics or Dynamics()
+    index = np.flatnonzero(rows)
+    index = index[np.linspace(0, len(index) - 1, min(len(index), MODEL_HEIGHT_SAMPLES),
+                              dtype=int)]
+    q = np.column_stack([tel[f"q_{name}"][index] for name in ACTUATED])
+    heights = []
+    for k, i in enumerate(index):
+        R = pin.rpy.rpyToMatrix(float(tel["torso_roll_rad"][i]),
+                                float(tel["torso_pitch_rad"][i]), 0.0)
+        x, y, z, w = pin.Quaternion(R).coeffs()
+        dyn.update(np.array((w, x, y, z)), q[k])
+        heights.append(dyn.body_com()[2])
+    return float(np.mean(heights))
+
+
+def model_height_metrics(tel: dict[str, np.ndarray], scenario) -> dict[str, Any]:
+    """`height_metrics`' start and end heights by the nominal model (`model_com_height`)."""
+    _, before, last = _height_windows(tel, scenario)
+    dyn = Dynamics()
+    return {"com_height_model_start_m": model_com_height(tel, before, dyn),
+            "com_height_model_end_m": model_com_height(tel, last, dyn)}
 
 
 def push_metrics(tel: dict[str, np.ndarray], scenario) -> dict[str, Any]:

@@ -23,7 +23,12 @@ from wheelleg.control.path_follower import CrawlPath
 from wheelleg.control.posture import initial_posture
 from wheelleg.control.supervisor import Supervisor
 from wheelleg.control.types import Mode
-from wheelleg.eval.balance_metrics import height_metrics, push_metrics, tracking_metrics
+from wheelleg.eval.balance_metrics import (
+    height_metrics,
+    model_height_metrics,
+    push_metrics,
+    tracking_metrics,
+)
 from wheelleg.eval.kneel_metrics import kneel_metrics, motion_metrics
 from wheelleg.eval.metrics import generic_metrics, support_margins
 from wheelleg.eval.telemetry import MODES, TelemetryWriter, read_telemetry
@@ -157,6 +162,7 @@ def scenario_metrics(tel: dict[str, np.ndarray], scenario: Scenario) -> dict[str
         out.update(tracking_metrics(tel, scenario))
     if any(e.com_height_m is not None for e in entries):
         out.update(height_metrics(tel, scenario))
+        out.update(model_height_metrics(tel, scenario))
     if scenario.disturbances.pushes:
         out.update(push_metrics(tel, scenario))
     if scenario.world.tunnels:
