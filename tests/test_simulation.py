@@ -136,3 +136,30 @@ def test_ankle_force_sensors_and_accelerometer_feel_the_weight():
     assert carried.sum() == pytest.approx(body_weight, rel=0.02)
     assert carried[0] == pytest.approx(carried[1], rel=0.02)
     np.testing.assert_allclose(obs.imu_accel_mps2, [0.0, 0.0, 9.81], atol=0.05)
+
+
+def test_an_unwanted_contact_is_named_in_the_events(tmp_path):
+    """Crawling into a tunnel narrower than the shoulders: the upper arms touch the
+    walls, and each touch is logged once, with the part, the wall and the point."""
+    import json
+
+    from wheelleg.eval.runner import run_scenario
+
+    width = 0.5
+    sc = Scenario.model_validate({
+        "description": "too narrow", "duration_s": 1.5,
+        "world": {"tunnels": [{"start": {"x_m": 1.2}, "clearance_m": 0.6, "width_m": width,
+                               "segments": [{"straight_m": 2.0}]}]},
+        "robot": {"initial": {"mode": "crawl", "pose": "crawl", "x_m": 0.6}},
+        "operator": {"path": {"follow_tunnel": 0, "speed_mps": 0.35}}})
+    result = run_scenario(sc, tmp_path / "run", plots=False)
+    events = [json.loads(line) for line in (tmp_path / "run" / "events.jsonl").open()]
+    touches = [e for e in events if e["kind"] == "contact"]
+    assert result.metrics["tunnel_contacts"] >= 1
+    assert touches
+    pairs = [(e["t_s"], e["data"]["part"], e["data"]["with"]) for e in touches]
+    assert len(pairs) == len(set(pairs))
+    for e in touches:
+        assert e["data"]["part"].endswith("upper_arm")
+        assert e["data"]["with"].startswith("tunnel0_wall")
+        assert abs(e["data"]["point_m"][1]) == pytest.approx(width / 2, abs=5e-3)

@@ -13,7 +13,8 @@ class Event:
     t_s: float
     """Controller time [s]."""
     kind: str
-    """'mode', 'refused', 'info' (a controller's progress), 'warning' or 'fault'."""
+    """'mode', 'refused', 'info' (a controller's progress), 'warning', 'fault', or
+    'contact' (the simulator's: a body part or a tunnel touched, for evaluation)."""
     message: str
     """One line for a person."""
     data: dict[str, Any] = field(default_factory=dict)

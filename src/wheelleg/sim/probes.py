@@ -85,3 +85,52 @@ def probe_columns(geoms: RobotGeoms, rows: np.ndarray, tunnels: list) -> dict[st
         u = np.array([cos(end.yaw), sin(end.yaw), 0.0])
         cols[f"tunnel{k}_exited_m"] = geoms.reach(rows, u)[0] - (end.x * u[0] + end.y * u[1])
     return cols
+
+
+class TouchWatch:
+    """Names the robot's unwanted contacts as they start: a body part (torso, head, a
+    limb) touching anything, any part touching a tunnel. For the run log, so that a
+    failed trial says what touched what, and where.
+
+    It looks at MuJoCo's contact list only in steps whose contact sensors (evaluated
+    in C) count such a contact, so the loop pays one small `any` per step. The sensors
+    see the contacts of the step before the list's: a touch that lasts a single step
+    may be counted and not named.
+    """
+
+    def __init__(self, model: mujoco.MjModel, sensors: np.ndarray, parts: set[int],
+                 obstacles: set[int]) -> None:
+        """`sensors`: addresses of the contact sensors of these contacts in
+        `sensordata`; `parts`: geoms of the robot that must not touch anything;
+        `obstacles`: geoms nothing of the robot may touch."""
+        self.sensors = sensors
+        self.parts = parts
+        self.obstacles = obstacles
+        self._robot = set(RobotGeoms(model).index.tolist())
+        self._names = [mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, g) or f"geom {g}"
+                       for g in range(model.ngeom)]
+        self._touching: set[tuple[int, int]] = set()
+
+    def _unwanted(self, g1: int, g2: int) -> tuple[int, int] | None:
+        """(robot geom, other geom) of an unwanted contact, else None."""
+        for mine, other in ((g1, g2), (g2, g1)):
+            if mine in self._robot and (mine in self.parts or other in self.obstacles):
+                return mine, other
+        return None
+
+    def started(self, data: mujoco.MjData) -> list[tuple[str, str, list[float]]]:
+        """The unwanted contacts that started since the last call: (robot geom, other
+        geom, contact point [m] in the world)."""
+        if not data.sensordata[self.sensors].any():
+            self._touching.clear()
+            return []
+        now, out = set(), []
+        for c in data.contact[: data.ncon]:
+            pair = self._unwanted(int(c.geom1), int(c.geom2))
+            if pair is None or pair in now:  # a pair may touch at several points
+                continue
+            now.add(pair)
+            if pair not in self._touching:
+                out.append((self._names[pair[0]], self._names[pair[1]], c.pos.tolist()))
+        self._touching = now
+        return out

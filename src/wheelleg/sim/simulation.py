@@ -22,6 +22,7 @@ from wheelleg.robot.tree import IMU_SITE, build_tree
 from wheelleg.scenarios.schema import Scenario, Sensors
 from wheelleg.sim.drives import Drives
 from wheelleg.sim.faults import FaultInjector, add_joint_locks
+from wheelleg.sim.probes import TouchWatch
 from wheelleg.sim.world import build_world, tunnel_body_name
 
 # Contact-sensor groups evaluated by MuJoCo itself every step (cheap, in C).
@@ -120,6 +121,14 @@ class Simulation:
             g: np.array([adr[n] for n in names], dtype=int)
             for g, names in self.contact_groups.items() if g != KNEE_FORCE
         }
+        tunnels = {mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, tunnel_body_name(k))
+                   for k in range(len(scenario.world.tunnels))}
+        self.touches = TouchWatch(
+            m, np.concatenate((self.contact_slices[BODY], self.contact_slices[TUNNEL])),
+            parts={mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, n.removeprefix("contact_"))
+                   for n in self.contact_groups[BODY]},
+            obstacles=set(np.flatnonzero(np.isin(m.geom_bodyid, list(tunnels))).tolist()))
+        """Names each unwanted contact as it starts, in `events`."""
         # The pads push the floor down: the ground's vertical force is minus their z.
         self.knee_force_z = np.array([adr[n] + 2 for n in self.contact_groups[KNEE_FORCE]])
         self.sensors = SensorModel(scenario.sensors, self.n_obs_sensors, self.rng)
@@ -134,8 +143,8 @@ class Simulation:
                              for p in self._pushes}
         self.tau = np.zeros(N_ACTUATED)
         self.events: list[Event] = []
-        """What happened to the simulated robot (injected faults starting and ending),
-        for the runner to log and clear."""
+        """What happened to the simulated robot (injected faults starting and ending,
+        unwanted contacts starting), for the runner to log and clear."""
         # None without faults: then the loop pays one `if` in observe and one in apply.
         self.faults = FaultInjector(faults, m, self.data, self.qadr, self.dt,
                                     self.rng.spawn(1)[0], self.events) if faults else None
@@ -225,6 +234,10 @@ class Simulation:
             self._apply_pushes()
         mujoco.mj_step2(m, d)
         mujoco.mj_step1(m, d)
+        for part, other, (x, y, z) in self.touches.started(d):
+            self.events.append(Event(d.time, "contact", f"{part} touches {other} at "
+                                     f"({x:.3f}, {y:.3f}, {z:.3f}) m",
+                                     {"part": part, "with": other, "point_m": [x, y, z]}))
 
     @property
     def diverged(self) -> bool:
