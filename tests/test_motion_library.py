@@ -79,6 +79,26 @@ def test_support_margin_on_hand_made_polygons():
     assert support_margin(square, np.array([1.3, 0.5])) == pytest.approx(-0.3)
     segment = np.array([[0.0, 0.0], [1.0, 0.0]])
     assert support_margin(segment, np.array([0.5, 0.2])) == pytest.approx(-0.2)
+    # Collinear contacts are a segment, a repeated one is one point.
+    line = np.array([[0.0, 0.0], [2.0, 1.0], [1.0, 0.5]])
+    assert support_margin(line, np.array([3.0, 1.0])) == pytest.approx(-1.0)
+    assert support_margin(np.array([[1.0, 1.0], [1.0, 1.0]]), np.zeros(2)) == \
+        pytest.approx(-np.sqrt(2.0))
+    assert support_margin(np.zeros((0, 2)), np.zeros(2)) == -np.inf
+
+
+def test_support_margin_agrees_with_qhull():
+    """Against SciPy's Qhull on random contact sets: the least distance beyond a facet
+    line, positive inside."""
+    from scipy.spatial import ConvexHull
+
+    rng = np.random.default_rng(3)
+    for _ in range(500):
+        pts = rng.uniform(-1.0, 1.0, (rng.integers(3, 8), 2))
+        p = rng.uniform(-1.5, 1.5, 2)
+        eq = ConvexHull(pts).equations
+        assert support_margin(pts, p) == pytest.approx(-(eq[:, :2] @ p + eq[:, 2]).max(),
+                                                       abs=1e-8)
 
 
 # -- the plans, sample by sample --------------------------------------------------------

@@ -411,8 +411,9 @@ of rolling, 0.08 rad, costs 16 N m, well inside the hub motors' 40 N m)."""
 WHEEL_KD_NMSPRAD = 8.0
 """Their speed gain [N m s/rad] (the crawl controller's)."""
 MARGIN_EVERY = 50
-"""Control cycles between two estimates of the support margin (a convex hull costs
-~60 us: monitoring every 50 ms keeps it out of the cycle-time tail)."""
+"""Control cycles between two estimates of the support margin (one costs about a
+kinematics pass, four frame placements and the hull: every 50 ms watches motions that
+last seconds, and keeps that cost out of most cycles)."""
 
 
 class MotionPlayer:
