@@ -3,7 +3,8 @@
 The telemetry writer copies each robot geom's pose every cycle (`RobotGeoms.capture`,
 a plain copy) and derives the columns per chunk, vectorised over cycles and geoms
 (`probe_columns`): the robot's highest point, and for each tunnel how far the robot has
-got past its entrance and past its exit.
+got past its entrance and past its exit. `TouchWatch` names the unwanted contacts as
+they start, for the run log.
 
 The reach of a shape along a unit direction u from its centre (its support function):
 box sum_k |a_k . u| h_k; sphere r; capsule r + h |a_z . u|; cylinder
