@@ -99,10 +99,11 @@ class TouchWatch:
     may be counted and not named.
     """
 
-    def __init__(self, model: mujoco.MjModel, sensors: np.ndarray, parts: set[int],
+    def __init__(self, model: mujoco.MjModel, sensors: slice, parts: set[int],
                  obstacles: set[int]) -> None:
-        """`sensors`: addresses of the contact sensors of these contacts in
-        `sensordata`; `parts`: geoms of the robot that must not touch anything;
+        """`sensors`: the slice of `sensordata` that holds the contact sensors of these
+        contacts, and only those (a view: no copy each step); `parts`: geoms of the
+        robot that must not touch anything;
         `obstacles`: geoms nothing of the robot may touch."""
         self.sensors = sensors
         self.parts = parts

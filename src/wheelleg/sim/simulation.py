@@ -123,8 +123,10 @@ class Simulation:
         }
         tunnels = {mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, tunnel_body_name(k))
                    for k in range(len(scenario.world.tunnels))}
+        watched = np.concatenate((self.contact_slices[BODY], self.contact_slices[TUNNEL]))
+        assert np.array_equal(watched, np.arange(watched.min(), watched.max() + 1))
         self.touches = TouchWatch(
-            m, np.concatenate((self.contact_slices[BODY], self.contact_slices[TUNNEL])),
+            m, slice(int(watched.min()), int(watched.max()) + 1),
             parts={mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, n.removeprefix("contact_"))
                    for n in self.contact_groups[BODY]},
             obstacles=set(np.flatnonzero(np.isin(m.geom_bodyid, list(tunnels))).tolist()))
@@ -280,18 +282,21 @@ def _add_contact_sensors(spec: mujoco.MjSpec, tree, n_tunnels: int) -> dict[str,
         s.intprm[0], s.intprm[1], s.intprm[2] = data
         groups[group].append(name)
 
-    for b in tree.bodies:
-        for shape in b.shapes:
-            if shape.role == "body":
-                add(BODY, f"contact_{shape.name}", geom, shape.name)
-                add(FLOOR_HIT, f"floor_hit_{shape.name}", geom, shape.name, geom, "floor")
-            elif shape.role == "knee":
-                add(KNEE, f"contact_{shape.name}", geom, shape.name)
-                add(KNEE_FORCE, f"knee_force_{shape.name}", geom, shape.name, geom, "floor",
-                    net_force)
+    shapes = [shape for b in tree.bodies for shape in b.shapes]
+    # The unwanted contacts' sensors first and together: `TouchWatch` reads one slice.
+    for shape in shapes:
+        if shape.role == "body":
+            add(BODY, f"contact_{shape.name}", geom, shape.name)
     for k in range(n_tunnels):
         add(TUNNEL, f"contact_{tunnel_body_name(k)}", body, tree.bodies[0].name,
             mujoco.mjtObj.mjOBJ_BODY, tunnel_body_name(k))
+    for shape in shapes:
+        if shape.role == "body":
+            add(FLOOR_HIT, f"floor_hit_{shape.name}", geom, shape.name, geom, "floor")
+        elif shape.role == "knee":
+            add(KNEE, f"contact_{shape.name}", geom, shape.name)
+            add(KNEE_FORCE, f"knee_force_{shape.name}", geom, shape.name, geom, "floor",
+                net_force)
     return groups
 
 
