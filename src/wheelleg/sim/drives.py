@@ -53,13 +53,14 @@ class Drives:
         np.abs(dq, out=fade)
         fade *= self._inv_speed
         np.subtract(1.0, fade, out=fade)
-        np.clip(fade, 0.0, 1.0, out=fade)
+        # Already <= 1. maximum/minimum, not np.clip: its dispatch costs ten ufuncs.
+        np.maximum(fade, 0.0, out=fade)
         fade *= self._limit
         np.copyto(hi, self._limit)
         np.negative(self._limit, out=lo)
         np.copyto(hi, fade, where=dq > 0)
         np.negative(fade, out=fade)
         np.copyto(lo, fade, where=dq < 0)
-        out = np.clip(tau, lo, hi)
+        out = np.minimum(np.maximum(tau, lo), hi)
         np.not_equal(out, tau, out=self.saturated)
         return out

@@ -94,9 +94,10 @@ class TouchWatch:
     failed trial says what touched what, and where.
 
     It looks at MuJoCo's contact list only in steps whose contact sensors (evaluated
-    in C) count such a contact, so the loop pays one small `any` per step. The sensors
-    see the contacts of the step before the list's: a touch that lasts a single step
-    may be counted and not named.
+    in C) count such a contact, so the loop pays one small `any` per step; then it
+    classifies the whole list at once by geom lookup tables, since a fallen robot may
+    lie on the floor for the rest of a run. The sensors see the contacts of the step
+    before the list's: a touch that lasts a single step may be counted and not named.
     """
 
     def __init__(self, model: mujoco.MjModel, sensors: slice, parts: set[int],
@@ -106,19 +107,15 @@ class TouchWatch:
         robot that must not touch anything;
         `obstacles`: geoms nothing of the robot may touch."""
         self.sensors = sensors
-        self.parts = parts
-        self.obstacles = obstacles
-        self._robot = set(RobotGeoms(model).index.tolist())
+        self._robot = np.zeros(model.ngeom, dtype=bool)
+        self._robot[RobotGeoms(model).index] = True
+        self._part = np.zeros(model.ngeom, dtype=bool)
+        self._part[list(parts)] = True
+        self._obstacle = np.zeros(model.ngeom, dtype=bool)
+        self._obstacle[list(obstacles)] = True
         self._names = [mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, g) or f"geom {g}"
                        for g in range(model.ngeom)]
         self._touching: set[tuple[int, int]] = set()
-
-    def _unwanted(self, g1: int, g2: int) -> tuple[int, int] | None:
-        """(robot geom, other geom) of an unwanted contact, else None."""
-        for mine, other in ((g1, g2), (g2, g1)):
-            if mine in self._robot and (mine in self.parts or other in self.obstacles):
-                return mine, other
-        return None
 
     def started(self, data: mujoco.MjData) -> list[tuple[str, str, list[float]]]:
         """The unwanted contacts that started since the last call: (robot geom, other
@@ -126,13 +123,19 @@ class TouchWatch:
         if not data.sensordata[self.sensors].any():
             self._touching.clear()
             return []
+        contacts = data.contact
+        g = contacts.geom  # (ncon, 2)
+        a, b = g[:, 0], g[:, 1]
+        first = self._part[a] | (self._robot[a] & self._obstacle[b])
+        second = self._part[b] | (self._robot[b] & self._obstacle[a])
         now, out = set(), []
-        for c in data.contact[: data.ncon]:
-            pair = self._unwanted(int(c.geom1), int(c.geom2))
-            if pair is None or pair in now:  # a pair may touch at several points
+        for i in np.flatnonzero(first | second):
+            pair = (int(a[i]), int(b[i])) if first[i] else (int(b[i]), int(a[i]))
+            if pair in now:  # a pair may touch at several points
                 continue
             now.add(pair)
             if pair not in self._touching:
-                out.append((self._names[pair[0]], self._names[pair[1]], c.pos.tolist()))
+                out.append((self._names[pair[0]], self._names[pair[1]],
+                            contacts.pos[i].tolist()))
         self._touching = now
         return out
