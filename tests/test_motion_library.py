@@ -9,6 +9,7 @@ from math import pi
 
 import numpy as np
 import pytest
+from scipy.interpolate import CubicSpline
 
 from reference_fk import com_and_mass, lowest, origin, pitch, pose, world_transforms
 from test_kneel import closed_loop
@@ -196,6 +197,19 @@ def test_kneel_to_crawl_is_crawl_to_kneel_backwards():
         np.testing.assert_allclose(dqb, -dqf, atol=1e-9)
         np.testing.assert_allclose(taub, tauf, atol=1e-9)
         assert pb == pytest.approx(pf)
+
+
+def test_segments_evaluate_the_cubic_spline_of_their_samples():
+    """The hand-written evaluation is SciPy's not-a-knot spline, knots and ends included."""
+    for seg in FORWARD.segments:
+        q, tau = CubicSpline(seg.s, seg.q_rad, axis=0), CubicSpline(seg.s, seg.tau_ff_nm, axis=0)
+        pitch_ = CubicSpline(seg.s, seg.torso_pitch_rad)
+        for s in np.concatenate((np.linspace(0.0, 1.0, 41), seg.s)):
+            qs, dqs, taus, ps = seg.at(float(s))
+            np.testing.assert_allclose(qs, q(s), rtol=0, atol=1e-12)
+            np.testing.assert_allclose(dqs, q(s, 1), rtol=0, atol=1e-10)
+            np.testing.assert_allclose(taus, tau(s), rtol=0, atol=1e-10)
+            assert ps == pytest.approx(float(pitch_(s)), abs=1e-12)
 
 
 def test_a_table_asking_the_impossible_is_refused():

@@ -70,14 +70,17 @@ class Estimator:
         x[1] = (p[2] * v[0] - p[0] * v[2]) / (p[0] ** 2 + p[2] ** 2)
         d = dyn.data
         Rw = dyn.R_w
+        cos_h, sin_h = float(Rw[0, 0]), float(Rw[1, 0])
         for k, qi in enumerate(WHEELS):
             # The wheel's angular velocity about its own axle (local y) is its absolute
             # spin; its absolute angle is the encoder plus the calf's pitch about the
             # axle, atan2 of the Sigma_w x and z components of the calf's z axis.
-            Rc = d.oMi[self._knees[k]].rotation
-            x[8 + k] = obs.q[qi] + atan2(Rw[0, 0] * Rc[0, 2] + Rw[1, 0] * Rc[1, 2], Rc[2, 2])
+            zx, zy, zz = d.oMi[self._knees[k]].rotation[:, 2].tolist()
+            x[8 + k] = obs.q[qi] + atan2(cos_h * zx + sin_h * zy, zz)
             x[10 + k] = d.v[dyn.wheel_joint_ids[k]].angular[1]
         x[6] = self.wheel_radius * 0.5 * (x[10] + x[11])
         # Yaw rate: the world-vertical component of the torso angular velocity.
-        x[7] = float(d.oMi[1].rotation[2] @ self._gyro)
+        r0, r1, r2 = d.oMi[1].rotation[2].tolist()
+        g0, g1, g2 = self._gyro.tolist()
+        x[7] = r0 * g0 + r1 * g1 + r2 * g2
         return x

@@ -22,6 +22,7 @@ wheels' absolute angle so that the axle stays where it is while the calves turn.
 
 from __future__ import annotations
 
+from bisect import bisect_right
 from dataclasses import dataclass
 from math import pi
 
@@ -225,14 +226,24 @@ class Segment:
     """Support margin of the body CoM over the kept contacts [m], (n,)."""
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "_q", CubicSpline(self.s, self.q_rad, axis=0))
-        object.__setattr__(self, "_tau", CubicSpline(self.s, self.tau_ff_nm, axis=0))
-        object.__setattr__(self, "_pitch", CubicSpline(self.s, self.torso_pitch_rad))
+        # One cubic spline through the columns [q, tau_ff, pitch], evaluated by hand:
+        # SciPy's evaluation costs some 20 us a call in overhead, four calls a cycle.
+        spline = CubicSpline(self.s, np.column_stack((self.q_rad, self.tau_ff_nm,
+                                                      self.torso_pitch_rad)), axis=0)
+        object.__setattr__(self, "_knots", spline.x.tolist())
+        object.__setattr__(self, "_coef", spline.c)  # (4, n - 1, 29), highest power first
 
     def at(self, s: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
         """Joint angles [rad], their path derivative [rad/1], static torques [N m] and
-        torso pitch [rad] at path parameter `s`."""
-        return self._q(s), self._q(s, 1), self._tau(s), float(self._pitch(s))
+        torso pitch [rad] at path parameter `s` (extrapolated by the end pieces)."""
+        knots = self._knots
+        i = min(max(bisect_right(knots, s) - 1, 0), len(knots) - 2)
+        h = s - knots[i]
+        c3, c2, c1, c0 = self._coef[:, i]
+        value = ((c3 * h + c2) * h + c1) * h + c0
+        n = N_ACTUATED
+        slope = (3.0 * h * c3[:n] + 2.0 * c2[:n]) * h + c1[:n]
+        return value[:n], slope, value[n:2 * n], float(value[2 * n])
 
     def reversed(self) -> Segment:
         return Segment(self.end, self.start, self.duration_s, self.kept, 1.0 - self.s[::-1],

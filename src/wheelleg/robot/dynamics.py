@@ -17,13 +17,21 @@ x = y cross z, forward.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cache
+from math import hypot
 
 import numpy as np
 import pinocchio as pin
+from scipy.linalg import lapack
 
 from wheelleg.robot.joints import ACTUATED
 from wheelleg.robot.params import DEFAULT, RobotParams
 from wheelleg.robot.tree import RobotTree, build_tree
+
+_LOCAL_WORLD_ALIGNED = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+_EPS = float(np.finfo(float).eps)
+_IDENTITY = np.eye(3)
+_IDENTITY.setflags(write=False)
 
 
 def _joint_model(axis: tuple[float, float, float]) -> pin.JointModel:
@@ -77,6 +85,24 @@ def build_pinocchio(params: RobotParams = DEFAULT, tree: RobotTree | None = None
     return model
 
 
+@cache
+def _gelsd_work(rows: int, cols: int) -> tuple[int, int]:
+    lwork, iwork, _ = lapack.dgelsd_lwork(rows, cols, 1)
+    return int(lwork), int(iwork)
+
+
+def least_norm(A: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """`numpy.linalg.lstsq(A, b, rcond=None)[0]` for A (m, n), n <= m, b (m,): the
+    minimum-norm least-squares solution, by LAPACK's dgelsd called directly (numpy's
+    checks and casts around it cost three times the solve at this size)."""
+    rows, cols = A.shape
+    lwork, iwork = _gelsd_work(rows, cols)
+    x, _, _, info = lapack.dgelsd(A, b[:, None], lwork, iwork, _EPS * max(rows, cols))
+    if info != 0:
+        raise np.linalg.LinAlgError(f"dgelsd: the SVD did not converge (info {info})")
+    return x[:cols, 0]
+
+
 @dataclass
 class Pendulum:
     """The wheeled-inverted-pendulum quantities of the current posture (12)-(14)."""
@@ -113,6 +139,7 @@ class Dynamics:
         self.q_index = np.array([m.idx_qs[m.getJointId(n)] for n in ACTUATED])
         # Velocity columns the CoM Jacobian keeps: torso rotation, actuated joints.
         self._columns = np.concatenate(([3, 4, 5], self.v_index))
+        self._joint_id = {name: m.getJointId(name) for name in m.names}
         self.q = pin.neutral(m)
         self.v = np.zeros(m.nv)
         self._R_w = np.eye(3)
@@ -139,37 +166,53 @@ class Dynamics:
         body CoM and its velocity in Sigma_w; Jacobians are computed only when asked.
         """
         q, v = self.q, self.v
-        w, x, y, z = imu_quat_wxyz
-        q[3], q[4], q[5], q[6] = x, y, z, w
+        q[3:6] = imu_quat_wxyz[1:]  # Pinocchio's quaternion is (x, y, z, w)
+        q[6] = imu_quat_wxyz[0]
         q[self.q_index] = q_act
         v[3:6] = 0.0 if gyro_radps is None else gyro_radps
         v[self.v_index] = 0.0 if dq_act is None else dq_act
         m, d = self.model, self.data
         pin.centerOfMass(m, d, q, v)
+        # Three-vectors as Python floats from here: numpy's per-call cost on arrays of
+        # three is ten times the arithmetic.
         jL, jR = self.wheel_joint_ids
-        pL, pR = d.oMi[jL].translation, d.oMi[jR].translation
-        frame = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
-        vLR = pin.getVelocity(m, d, jL, frame).linear + pin.getVelocity(m, d, jR, frame).linear
-        self._origin = 0.5 * (pL + pR)
-        ax, ay = pL[0] - pR[0], pL[1] - pR[1]
+        xL, yL, zL = d.oMi[jL].translation.tolist()
+        xR, yR, zR = d.oMi[jR].translation.tolist()
+        vL = pin.getVelocity(m, d, jL, _LOCAL_WORLD_ALIGNED).linear.tolist()
+        vR = pin.getVelocity(m, d, jR, _LOCAL_WORLD_ALIGNED).linear.tolist()
+        ox, oy, oz = 0.5 * (xL + xR), 0.5 * (yL + yR), 0.5 * (zL + zR)
+        ax, ay = xL - xR, yL - yR
         n = (ax * ax + ay * ay) ** 0.5
         cy, sy = ay / n, -ax / n
         # Columns x, y, z of Sigma_w: x = y cross z is (y_y, -y_x, 0).
-        self._R_w = np.array(((cy, -sy, 0.0), (sy, cy, 0.0), (0.0, 0.0, 1.0)))
+        R = self._R_w
+        R[0, 0] = R[1, 1] = cy
+        R[1, 0], R[0, 1] = sy, -sy
         mw, M, Mb = 0.5 * self.wheel_mass_kg, self.total_mass_kg, self.body_mass_kg
-        self._com = self._R_w.T @ ((M * d.com[0] - mw * (pL + pR)) / Mb - self._origin)
-        self._com_velocity = self._R_w.T @ ((M * d.vcom[0] - mw * vLR) / Mb - 0.5 * vLR)
+        # Body CoM relative to the axle midpoint, world axes, then turned into Sigma_w.
+        gx, gy, gz = d.com[0].tolist()
+        px = (M * gx - 2 * mw * ox) / Mb - ox
+        py = (M * gy - 2 * mw * oy) / Mb - oy
+        pz = (M * gz - 2 * mw * oz) / Mb - oz
+        self._com = np.array((cy * px + sy * py, cy * py - sy * px, pz))
+        vx, vy, vz = vL[0] + vR[0], vL[1] + vR[1], vL[2] + vR[2]
+        gx, gy, gz = d.vcom[0].tolist()
+        ux = (M * gx - mw * vx) / Mb - 0.5 * vx
+        uy = (M * gy - mw * vy) / Mb - 0.5 * vy
+        uz = (M * gz - mw * vz) / Mb - 0.5 * vz
+        self._com_velocity = np.array((cy * ux + sy * uy, cy * uy - sy * ux, uz))
+        self._origin = np.array((ox, oy, oz))
         self._jacobians = False
 
-    def _compute_jacobians(self) -> None:
+    def _joint_jacobians(self) -> None:
         if not self._jacobians:
             pin.computeJointJacobians(self.model, self.data, self.q)
-            pin.jacobianCenterOfMass(self.model, self.data, False)
             self._jacobians = True
 
     @property
     def R_w(self) -> np.ndarray:
-        """Orientation of Sigma_w in the (torso-at-origin) world frame, (3, 3)."""
+        """Orientation of Sigma_w in the (torso-at-origin) world frame, (3, 3); updated
+        in place by `update`."""
         return self._R_w
 
     def to_wheel_frame(self, p_world: np.ndarray) -> np.ndarray:
@@ -185,9 +228,10 @@ class Dynamics:
         (3, 3 + 14): columns are the torso angular velocity (torso frame) then the
         actuated joint velocities. Base translation does not move the relative CoM; the
         turning of Sigma_w itself (a yaw of the axle) is not included."""
-        self._compute_jacobians()
+        self._joint_jacobians()
         m, d = self.model, self.data
-        frame = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+        pin.jacobianCenterOfMass(m, d, False)
+        frame = _LOCAL_WORLD_ALIGNED
         jL, jR = self.wheel_joint_ids
         JLR = pin.getJointJacobian(m, d, jL, frame)[:3] + pin.getJointJacobian(m, d, jR, frame)[:3]
         mw, M, Mb = 0.5 * self.wheel_mass_kg, self.total_mass_kg, self.body_mass_kg
@@ -202,16 +246,18 @@ class Dynamics:
         """h, I_theta, I_gamma of the current posture, by (12)-(14)."""
         m, d = self.model, self.data
         pin.ccrba(m, d, self.q, self.v)
-        total = pin.SE3(np.eye(3), d.com[0]).act(d.Ig)
-        body = total
+        body = pin.SE3(_IDENTITY, d.com[0]).act(d.Ig)
         for j in self.wheel_joint_ids:
             body = body - d.oMi[j].act(m.inertias[j])
-        I_com = self._R_w.T @ body.inertia @ self._R_w
+        # Rotational inertia at the body CoM about Sigma_w's y (the axle) and z axes.
+        (Ixx, Ixy, _), (_, Iyy, _), (_, _, Izz) = body.inertia.tolist()
+        c, s = float(self._R_w[0, 0]), float(self._R_w[1, 0])
+        I_axle = s * s * Ixx - 2 * s * c * Ixy + c * c * Iyy
         p = self.body_com()
-        h = float(np.hypot(p[0], p[2]))
+        px, pz = float(p[0]), float(p[2])
         M = self.body_mass_kg
-        return Pendulum(h_m=h, I_theta_kgm2=float(I_com[1, 1] + M * h * h),
-                        I_gamma_kgm2=float(I_com[2, 2] + M * p[0] ** 2), com_m=p)
+        return Pendulum(h_m=hypot(px, pz), I_theta_kgm2=I_axle + M * (px * px + pz * pz),
+                        I_gamma_kgm2=Izz + M * px * px, com_m=p)
 
     def support_torques(self, feet: list[str]) -> tuple[np.ndarray, np.ndarray]:
         """Joint torques [N m] that hold the current posture statically on `feet`, and
@@ -225,17 +271,16 @@ class Dynamics:
         Needs `update` with the attitude.
         """
         m, d = self.model, self.data
-        self._compute_jacobians()
+        self._joint_jacobians()
         g = pin.computeGeneralizedGravity(m, d, self.q)
-        frame = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
         # A foot touches the ground straight below its joint axis (a wheel's axle, the
         # knee pad's centre), where the vertical velocity is the joint origin's: the
         # Jacobian's z row serves for the contact point.
-        Jz = np.asarray([pin.getJointJacobian(m, d, m.getJointId(foot), frame)[2]
-                         for foot in feet])
+        Jz = np.asarray([pin.getJointJacobian(m, d, self._joint_id[foot],
+                                              _LOCAL_WORLD_ALIGNED)[2] for foot in feet])
         # Base rows: 6 equations, of which z force, roll and pitch moment carry gravity;
         # four feet or more are statically indeterminate: the least-norm distribution.
-        f = np.linalg.lstsq(Jz[:, :6].T, g[:6], rcond=None)[0]
+        f = least_norm(Jz[:, :6].T, g[:6])
         tau = g - Jz.T @ f
         return tau[self.v_index], f
 
