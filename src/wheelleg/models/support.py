@@ -52,8 +52,8 @@ def support_margin(points_xy: np.ndarray, p_xy: np.ndarray) -> float:
     Qhull's set-up alone costs some 40 times the monotone chain.
     """
     # To the nanometre: one contact point computed twice is one point.
-    pts = sorted({(round(float(x), 9), round(float(y), 9))
-                  for x, y in np.asarray(points_xy, dtype=float).reshape(-1, 2)})
+    pts = sorted(set(map(tuple, np.asarray(points_xy, dtype=float).reshape(-1, 2)
+                         .round(9).tolist())))
     if not pts:
         return -inf
     p = (float(p_xy[0]), float(p_xy[1]))

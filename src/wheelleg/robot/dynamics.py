@@ -140,10 +140,14 @@ class Dynamics:
         # Velocity columns the CoM Jacobian keeps: torso rotation, actuated joints.
         self._columns = np.concatenate(([3, 4, 5], self.v_index))
         self._joint_id = {name: m.getJointId(name) for name in m.names}
+        self._frame_id = {f.name: m.getFrameId(f.name) for f in m.frames}
         self.q = pin.neutral(m)
         self.v = np.zeros(m.nv)
         self._R_w = np.eye(3)
-        self._origin = np.zeros(3)
+        self._origin = (0.0, 0.0, 0.0)
+        """Axle midpoint in the (torso-at-origin) world frame [m]."""
+        self._heading = (1.0, 0.0)
+        """cos, sin of Sigma_w's heading in that frame."""
         self._com = np.zeros(3)
         self._com_velocity = np.zeros(3)
         self._jacobians = False
@@ -201,7 +205,7 @@ class Dynamics:
         uy = (M * gy - mw * vy) / Mb - 0.5 * vy
         uz = (M * gz - mw * vz) / Mb - 0.5 * vz
         self._com_velocity = np.array((cy * ux + sy * uy, cy * uy - sy * ux, uz))
-        self._origin = np.array((ox, oy, oz))
+        self._origin, self._heading = (ox, oy, oz), (cy, sy)
         self._jacobians = False
 
     def _joint_jacobians(self) -> None:
@@ -217,7 +221,11 @@ class Dynamics:
 
     def to_wheel_frame(self, p_world: np.ndarray) -> np.ndarray:
         """A point of the (torso-at-origin) world frame, in Sigma_w [m]."""
-        return self._R_w.T @ (p_world - self._origin)
+        x, y, z = (float(a) for a in p_world)
+        ox, oy, oz = self._origin
+        c, s = self._heading
+        dx, dy = x - ox, y - oy
+        return np.array((c * dx + s * dy, c * dy - s * dx, z - oz))
 
     def body_com(self) -> np.ndarray:
         """Body CoM (all but the drive wheels) in Sigma_w [m], (3,): P_CoM of (5)/(23)."""
@@ -286,6 +294,6 @@ class Dynamics:
 
     def frame_position(self, name: str) -> np.ndarray:
         """Origin of a body frame (e.g. 'left_wheel', 'left_calf' = knee) in Sigma_w [m]."""
-        fid = self.model.getFrameId(name)
-        return self.to_wheel_frame(pin.updateFramePlacement(self.model, self.data, fid).translation)
+        placement = pin.updateFramePlacement(self.model, self.data, self._frame_id[name])
+        return self.to_wheel_frame(placement.translation.tolist())
 
