@@ -4,6 +4,9 @@ The run loop here is what `wheelleg run` does around the controller: read the
 sensors into an Observation, send a Command through the motor drivers, step the
 physics, log the telemetry row. Blocks of the two loops are interleaved so machine
 noise hits both alike; per-step times are reported as p50/p99 and the ratio of means.
+With no torque both robots sink onto the floor within 0.3 s, torso and forearms down:
+the loop's figures include classifying those unwanted contacts every step, the case of
+a robot fallen early in a campaign trial.
 
     .venv/bin/python benchmarks/bench_sim_loop.py [--steps 5000] [--blocks 10]
 """

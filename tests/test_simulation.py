@@ -11,6 +11,7 @@ import pytest
 from wheelleg.control.types import Command
 from wheelleg.robot.joints import INDEX, N_ACTUATED
 from wheelleg.robot.params import DEFAULT
+from wheelleg.robot.tree import ROOT
 from wheelleg.scenarios.geometry import centreline, exit_pose
 from wheelleg.scenarios.schema import Scenario
 from wheelleg.sim.drives import Drives
@@ -163,3 +164,14 @@ def test_an_unwanted_contact_is_named_in_the_events(tmp_path):
         assert e["data"]["part"].endswith("upper_arm")
         assert e["data"]["with"].startswith("tunnel0_wall")
         assert abs(e["data"]["point_m"][1]) == pytest.approx(width / 2, abs=5e-3)
+
+
+def test_a_numerically_unsound_step_is_reported_as_diverged(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)  # MuJoCo writes its warning to MUJOCO_LOG.TXT here
+    sim = Simulation(scenario())
+    sim.step()
+    assert not sim.diverged
+    torso = mujoco.mj_name2id(sim.model, mujoco.mjtObj.mjOBJ_BODY, ROOT)
+    sim.data.xfrc_applied[torso, 0] = np.nan  # a non-finite force: MuJoCo resets the state
+    sim.step()
+    assert sim.diverged

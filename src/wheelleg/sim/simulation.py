@@ -125,6 +125,10 @@ class Simulation:
                    for k in range(len(scenario.world.tunnels))}
         watched = np.concatenate((self.contact_slices[BODY], self.contact_slices[TUNNEL]))
         assert np.array_equal(watched, np.arange(watched.min(), watched.max() + 1))
+        W = mujoco.mjtWarning
+        self._unsound = self.data.warning.number[W.mjWARN_BADQPOS:W.mjWARN_BADQACC + 1]
+        """MuJoCo's counts of non-finite or huge positions, velocities, accelerations:
+        a live view of `MjData`, read every step."""
         self.touches = TouchWatch(
             m, slice(int(watched.min()), int(watched.max()) + 1),
             parts={mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, n.removeprefix("contact_"))
@@ -243,8 +247,9 @@ class Simulation:
 
     @property
     def diverged(self) -> bool:
-        """MuJoCo found the state numerically unsound (and reset it): the run is over."""
-        return self.data.warning[mujoco.mjtWarning.mjWARN_BADQACC].number > 0
+        """MuJoCo found the positions, velocities or accelerations numerically unsound
+        (and reset the state): the run is over."""
+        return bool(self._unsound.any())
 
     def _apply_pushes(self) -> None:
         d = self.data
