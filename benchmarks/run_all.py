@@ -5,7 +5,7 @@ closed-loop real-time factor per built-in scenario, campaign throughput, peak me
                                            [--out runs]
 
 Prints the table and writes it to OUT/benchmarks.md, with every number in
-OUT/benchmarks.json. About 1.5 minutes on the project's 2-core machine. Timings are
+OUT/benchmarks.json. Five to six minutes on the project's 2-core machine. Timings are
 p50/p99 over many samples and ratios, never single times; the load average is
 recorded with them, since a busy machine stretches the tails.
 """
@@ -36,10 +36,11 @@ import quadprog  # noqa: E402
 # The sibling scripts: run as a script, this folder is on sys.path.
 from bench_control_cycle import cycles  # noqa: E402
 from bench_gain_update import sequence  # noqa: E402
+from bench_sim_loop import raw_block  # noqa: E402
 from wheelleg.control import path_follower  # noqa: E402
 from wheelleg.control.lqr import GainSchedule, exact_gain  # noqa: E402
 from wheelleg.eval.campaign import run_campaign  # noqa: E402
-from wheelleg.eval.runner import run_scenario  # noqa: E402
+from wheelleg.eval.runner import prepare, run_scenario  # noqa: E402
 from wheelleg.models.wheeled_inverted_pendulum import WipParams  # noqa: E402
 from wheelleg.scenarios import builtin_names, load_scenario  # noqa: E402
 
@@ -68,6 +69,14 @@ def percentiles(x: np.ndarray) -> dict[str, float]:
     p50, p99 = np.percentile(x, [50, 99])
     return {"n": int(x.size), "p50": float(p50), "p99": float(p99), "max": float(x.max()),
             "p99_over_p50": float(p99 / p50)}
+
+
+def host_speed(steps: int = 5000) -> dict[str, float]:
+    """Raw `mj_step` [us] of crawl_rest's model, no Python around it: the yardstick of
+    how fast this host runs today (p50 23 us on the quietest day seen, 89 us on the
+    slowest), against which the cycle times below are also given."""
+    sim, _, _ = prepare(load_scenario("crawl_rest"))
+    return percentiles(raw_block(sim, steps) / 1e3)
 
 
 def control_cycles(seconds: float) -> dict[str, Any]:
@@ -161,8 +170,13 @@ def campaign(trials: int, workers: int) -> dict[str, Any]:
         trial_walls = np.array([json.loads((d / "metrics.json").read_text())["wall_time_s"]
                                 for d in (Path(tmp) / "c" / "trials").iterdir()])
     per_min = 60.0 * trials / wall
+    # Each worker's start-up (imports, first model) is paid once per campaign, not per
+    # trial: 200 trials take that plus 200 mean trials shared by the workers.
+    per_trial = trial_walls.mean() / min(workers, trials)
+    startup = max(wall - trials * per_trial, 0.0)
     return {"scenario": name, "trials": trials, "workers": workers, "wall_time_s": wall,
-            "trials_per_min": per_min, "minutes_for_200": 200.0 / per_min,
+            "trials_per_min": per_min, "startup_s": startup,
+            "minutes_for_200": (startup + 200 * per_trial) / 60.0,
             "trial_wall_s": percentiles(trial_walls),
             "succeeded": result.summary["success"]["count"],
             "driver_rss_at_start_mib": driver_mib,
@@ -175,13 +189,16 @@ def _rss_mib(who: int) -> float:
 
 def rows(r: dict[str, Any]) -> list[tuple[str, str, str, str]]:
     """(benchmark, case, result, detail) lines of the table."""
-    out = []
+    raw = r["host_mj_step_us"]
+    out = [("host speed", "raw mj_step, crawl_rest",
+            f"p50 {raw['p50']:.1f} us, p99 {raw['p99']:.1f} us",
+            f"{raw['n']} steps; the yardstick of the cycle times in raw steps")]
     for mode, s in r["control_cycle_us"].items():
         ok = "ok" if s["p99"] <= CYCLE_TARGET_US else "OVER"
         out.append(("control cycle", mode, f"p50 {s['p50']:.0f} us, p99 {s['p99']:.0f} us",
                     f"{s['n']} cycles ({', '.join(s['scenarios'])}); p99/p50 "
-                    f"{s['p99_over_p50']:.1f}; max {s['max']:.0f} us; p99 <= "
-                    f"{CYCLE_TARGET_US:.0f} us: {ok}"))
+                    f"{s['p99_over_p50']:.1f}; p99 {s['p99'] / raw['p50']:.1f} raw steps; "
+                    f"max {s['max']:.0f} us; p99 <= {CYCLE_TARGET_US:.0f} us: {ok}"))
     g = r["gain_update_us"]
     out.append(("gain update", "GainSchedule.update",
                 f"p50 {g['schedule']['p50']:.1f} us, p99 {g['schedule']['p99']:.1f} us",
@@ -203,8 +220,8 @@ def rows(r: dict[str, Any]) -> list[tuple[str, str, str, str]]:
     out.append(("campaign", f"{c['scenario']}, {c['workers']} local workers",
                 f"{c['trials_per_min']:.0f} trials/min",
                 f"{c['trials']} trials in {c['wall_time_s']:.1f} s (one trial p50 "
-                f"{t['p50']:.2f} s, p99 {t['p99']:.2f} s); 200 trials ~ "
-                f"{c['minutes_for_200']:.1f} min"))
+                f"{t['p50']:.2f} s, p99 {t['p99']:.2f} s; start-up {c['startup_s']:.0f} s); "
+                f"200 trials ~ {c['minutes_for_200']:.1f} min"))
     out.append(("peak memory", "this process", f"{r['peak_rss_mib']:.0f} MiB",
                 "max RSS, with every in-process run above"))
     w, d = c["largest_worker_peak_rss_mib"], c["driver_rss_at_start_mib"]
@@ -239,6 +256,7 @@ def main() -> None:
     r: dict[str, Any] = {"host": host}
     # The campaign first, while this process is small (see `campaign`).
     r["campaign"] = campaign(args.trials, args.workers)
+    r["host_mj_step_us"] = host_speed()
     r["control_cycle_us"] = control_cycles(args.seconds)
     r["gain_update_us"] = gain_update()
     r["qp_solve_us"] = qp_solve()
