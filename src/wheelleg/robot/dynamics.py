@@ -259,7 +259,7 @@ class Dynamics:
             body = body - d.oMi[j].act(m.inertias[j])
         # Rotational inertia at the body CoM about Sigma_w's y (the axle) and z axes.
         (Ixx, Ixy, _), (_, Iyy, _), (_, _, Izz) = body.inertia.tolist()
-        c, s = float(self._R_w[0, 0]), float(self._R_w[1, 0])
+        c, s = self._heading
         I_axle = s * s * Ixx - 2 * s * c * Ixy + c * c * Iyy
         p = self.body_com()
         px, pz = float(p[0]), float(p[2])
