@@ -9,6 +9,7 @@ import pytest
 
 from wheelleg.control.balance import BalanceConfig, FlatReference
 from wheelleg.control.posture import balanced_stance
+from wheelleg.eval.balance_metrics import model_com_height
 from wheelleg.eval.runner import run_scenario
 from wheelleg.eval.telemetry import read_telemetry
 from wheelleg.models.wheeled_inverted_pendulum import DecoupledLinearization, WipParams
@@ -154,8 +155,6 @@ def test_height_metrics_judge_the_motion_not_the_settling_or_a_push():
 def test_model_com_height_leaves_out_the_robots_own_model_error():
     """The nominal model at the stance for 0.72 m says 0.72 m, while a robot with 1 %
     shorter links stands lower at it: by its model error, which the metric leaves out."""
-    from wheelleg.eval.balance_metrics import model_com_height
-
     nominal = Dynamics()
     q = balanced_stance(0.72, nominal)
     n = 200

@@ -10,6 +10,7 @@ from math import pi
 import numpy as np
 import pytest
 from scipy.interpolate import CubicSpline
+from scipy.spatial import ConvexHull
 
 from reference_fk import com_and_mass, lowest, origin, pitch, pose, world_transforms
 from test_kneel import closed_loop
@@ -91,8 +92,6 @@ def test_support_margin_on_hand_made_polygons():
 def test_support_margin_agrees_with_qhull():
     """Against SciPy's Qhull on random contact sets: the least distance beyond a facet
     line, positive inside."""
-    from scipy.spatial import ConvexHull
-
     rng = np.random.default_rng(3)
     for _ in range(500):
         pts = rng.uniform(-1.0, 1.0, (rng.integers(3, 8), 2))

@@ -3,10 +3,12 @@ dead reckoning from wheel encoders and the IMU heading."""
 
 from __future__ import annotations
 
+from dataclasses import replace
 from math import cos, pi, radians, sin
 
 import numpy as np
 import pytest
+from scipy.spatial.transform import Rotation
 
 from wheelleg.control.odometry import HEADING_CALIBRATION_S, Odometry, Pose2D, crawl_heading
 from wheelleg.control.path_follower import (
@@ -180,10 +182,6 @@ def test_odometry_averages_its_heading_reference_while_turning():
     """A first IMU sample 5 mrad off, 2 mrad of noise on every other, and the robot
     turning at 0.2 rad/s meanwhile: after the calibration window a noiseless reading
     gives the heading within 0.5 mrad (a single-sample reference keeps all 5 mrad)."""
-    from dataclasses import replace
-
-    from scipy.spatial.transform import Rotation
-
     rng = np.random.default_rng(1)
     rate = 0.2
     odo = Odometry(DEFAULT)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 from math import cos, radians, sin
 
 import mujoco
@@ -9,6 +10,7 @@ import numpy as np
 import pytest
 
 from wheelleg.control.types import Command
+from wheelleg.eval.runner import run_scenario
 from wheelleg.robot.joints import INDEX, N_ACTUATED
 from wheelleg.robot.params import DEFAULT
 from wheelleg.robot.tree import ROOT
@@ -142,10 +144,6 @@ def test_ankle_force_sensors_and_accelerometer_feel_the_weight():
 def test_an_unwanted_contact_is_named_in_the_events(tmp_path):
     """Crawling into a tunnel narrower than the shoulders: the upper arms touch the
     walls, and each touch is logged once, with the part, the wall and the point."""
-    import json
-
-    from wheelleg.eval.runner import run_scenario
-
     width = 0.5
     sc = Scenario.model_validate({
         "description": "too narrow", "duration_s": 1.5,

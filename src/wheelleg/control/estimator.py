@@ -17,6 +17,7 @@ from math import atan2
 
 import numpy as np
 
+from wheelleg.control.odometry import yaw_rate
 from wheelleg.control.types import Observation
 from wheelleg.robot.dynamics import Dynamics
 from wheelleg.robot.joints import WHEELS
@@ -69,8 +70,7 @@ class Estimator:
         x[0] = atan2(p[0], p[2])
         x[1] = (p[2] * v[0] - p[0] * v[2]) / (p[0] ** 2 + p[2] ** 2)
         d = dyn.data
-        Rw = dyn.R_w
-        cos_h, sin_h = float(Rw[0, 0]), float(Rw[1, 0])
+        cos_h, sin_h = dyn.heading
         for k, qi in enumerate(WHEELS):
             # The wheel's angular velocity about its own axle (local y) is its absolute
             # spin; its absolute angle is the encoder plus the calf's pitch about the
@@ -79,8 +79,5 @@ class Estimator:
             x[8 + k] = obs.q[qi] + atan2(cos_h * zx + sin_h * zy, zz)
             x[10 + k] = d.v[dyn.wheel_joint_ids[k]].angular[1]
         x[6] = self.wheel_radius * 0.5 * (x[10] + x[11])
-        # Yaw rate: the world-vertical component of the torso angular velocity.
-        r0, r1, r2 = d.oMi[1].rotation[2].tolist()
-        g0, g1, g2 = self._gyro.tolist()
-        x[7] = r0 * g0 + r1 * g1 + r2 * g2
+        x[7] = yaw_rate(obs.imu_quat, self._gyro)  # about the world vertical
         return x

@@ -143,7 +143,6 @@ class Dynamics:
         self._frame_id = {f.name: m.getFrameId(f.name) for f in m.frames}
         self.q = pin.neutral(m)
         self.v = np.zeros(m.nv)
-        self._R_w = np.eye(3)
         self._origin = (0.0, 0.0, 0.0)
         """Axle midpoint in the (torso-at-origin) world frame [m]."""
         self._heading = (1.0, 0.0)
@@ -188,10 +187,6 @@ class Dynamics:
         ax, ay = xL - xR, yL - yR
         n = (ax * ax + ay * ay) ** 0.5
         cy, sy = ay / n, -ax / n
-        # Columns x, y, z of Sigma_w: x = y cross z is (y_y, -y_x, 0).
-        R = self._R_w
-        R[0, 0] = R[1, 1] = cy
-        R[1, 0], R[0, 1] = sy, -sy
         mw, M, Mb = 0.5 * self.wheel_mass_kg, self.total_mass_kg, self.body_mass_kg
         # Body CoM relative to the axle midpoint, world axes, then turned into Sigma_w.
         gx, gy, gz = d.com[0].tolist()
@@ -214,10 +209,17 @@ class Dynamics:
             self._jacobians = True
 
     @property
+    def heading(self) -> tuple[float, float]:
+        """cos, sin of the heading of Sigma_w's x axis in the (torso-at-origin) world
+        frame."""
+        return self._heading
+
+    @property
     def R_w(self) -> np.ndarray:
-        """Orientation of Sigma_w in the (torso-at-origin) world frame, (3, 3); updated
-        in place by `update`."""
-        return self._R_w
+        """Orientation of Sigma_w in the (torso-at-origin) world frame, (3, 3)."""
+        c, s = self._heading
+        # Columns x, y, z of Sigma_w: x = y cross z is (y_y, -y_x, 0).
+        return np.array(((c, -s, 0.0), (s, c, 0.0), (0.0, 0.0, 1.0)))
 
     def to_wheel_frame(self, p_world: np.ndarray) -> np.ndarray:
         """A point of the (torso-at-origin) world frame, in Sigma_w [m]."""
@@ -244,7 +246,7 @@ class Dynamics:
         JLR = pin.getJointJacobian(m, d, jL, frame)[:3] + pin.getJointJacobian(m, d, jR, frame)[:3]
         mw, M, Mb = 0.5 * self.wheel_mass_kg, self.total_mass_kg, self.body_mass_kg
         J = (M * d.Jcom - mw * JLR) / Mb - 0.5 * JLR
-        return self._R_w.T @ J[:, self._columns]
+        return self.R_w.T @ J[:, self._columns]
 
     def body_com_velocity(self) -> np.ndarray:
         """Velocity of the body CoM relative to the axle midpoint, Sigma_w axes [m/s]."""
