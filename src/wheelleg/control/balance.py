@@ -90,18 +90,13 @@ class StanceTable:
         self._step = config.h_step_m
         self._dq = np.diff(self.q, axis=0)
 
-    def __call__(self, h_m: float) -> tuple[np.ndarray, np.ndarray]:
-        """Stance joint angles [rad] and their derivative in h [rad/m] at `h_m` [m]."""
-        k = min(max(bisect_right(self._h_list, h_m) - 1, 0), len(self._h_list) - 2)
-        w = (h_m - self._h_list[k]) / self._step
-        return self.q[k] + w * self._dq[k], self.dq_dh[k]
-
     def write(self, h_m: float, dh_mps: float, q_out: np.ndarray, dq_out: np.ndarray) -> None:
-        """Write the stance at `h_m` [m], moving at `dh_mps` [m/s], into position and
-        velocity targets (in place: this runs every cycle)."""
-        q, dq_dh = self(h_m)
-        q_out[:] = q
-        np.multiply(dq_dh, dh_mps, out=dq_out)
+        """Write the stance at `h_m` [m], moving at `dh_mps` [m/s], into position [rad] and
+        velocity [rad/s] targets (in place: this runs every cycle)."""
+        k = min(max(bisect_right(self._h_list, h_m) - 1, 0), len(self._h_list) - 2)
+        np.multiply(self._dq[k], (h_m - self._h_list[k]) / self._step, out=q_out)
+        q_out += self.q[k]
+        np.multiply(self.dq_dh[k], dh_mps, out=dq_out)
 
 
 def _toward(value: float, target: float, max_step: float) -> float:

@@ -279,13 +279,14 @@ class CrawlController:
         i, w = self._fine.cell(self.height_m)
         return t.q_rad[i] + w * (t.q_rad[i + 1] - t.q_rad[i]) + t.roll_gain * self.hip_roll_rad
 
-    def _tau_ff(self) -> np.ndarray:
-        tau = self.tables.tau_ff_nm
+    def _tau_ff(self, out: np.ndarray) -> None:
+        """The static support torques at the held height and hip roll, bilinear in the
+        feed-forward grid, into `out` [N m]."""
         i, u = self._coarse.cell(self.height_m)
         j, w = self._rolls.cell(self.hip_roll_rad)
-        lo = tau[i, j] + w * (tau[i, j + 1] - tau[i, j])
-        hi = tau[i + 1, j] + w * (tau[i + 1, j + 1] - tau[i + 1, j])
-        return lo + u * (hi - lo)
+        a, b = 1.0 - u, 1.0 - w
+        corners = self.tables.tau_ff_nm[i:i + 2, j:j + 2].reshape(4, N_ACTUATED)
+        np.dot((a * b, a * w, u * b, u * w), corners, out=out)
 
     def _turn(self, kappa: float) -> tuple[float, bool]:
         """Hip roll [rad] of `plan_turn` for curvature `kappa` [1/m] at the held height,
@@ -340,7 +341,7 @@ class CrawlController:
             np.subtract(q_ref, cmd.q_ref, out=cmd.dq_ref)
             cmd.dq_ref /= dt
         cmd.q_ref[:] = q_ref
-        cmd.tau_ff[:] = self._tau_ff()
+        self._tau_ff(cmd.tau_ff)
         # The wheels follow the turn of the hip roll held now, not of its target.
         cmd.dq_ref[self._wheels] = wheel_speeds_for_turn(self.v_ref_mps, radius, self.params,
                                                          self.hip_roll_rad)

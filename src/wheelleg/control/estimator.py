@@ -63,21 +63,22 @@ class Estimator:
             self._dq += self._alpha * (obs.dq - self._dq)
         dyn = self.dyn
         dyn.update(obs.imu_quat, obs.q, self._gyro, self._dq)
-        p = dyn.body_com()
-        v = dyn.body_com_velocity()
+        px, _, pz = dyn.body_com().tolist()
+        vx, _, vz = dyn.body_com_velocity().tolist()
         x = self.x
-        x[2], x[3], x[4], x[5] = p[0], p[2], v[0], v[2]
-        x[0] = atan2(p[0], p[2])
-        x[1] = (p[2] * v[0] - p[0] * v[2]) / (p[0] ** 2 + p[2] ** 2)
-        d = dyn.data
+        x[0] = atan2(px, pz)
+        x[1] = (pz * vx - px * vz) / (px * px + pz * pz)
+        x[2], x[3], x[4], x[5] = px, pz, vx, vz
+        oMi, velocities = dyn.data.oMi, dyn.data.v
         cos_h, sin_h = dyn.heading
+        q = obs.q
         for k, qi in enumerate(WHEELS):
             # The wheel's angular velocity about its own axle (local y) is its absolute
             # spin; its absolute angle is the encoder plus the calf's pitch about the
             # axle, atan2 of the Sigma_w x and z components of the calf's z axis.
-            zx, zy, zz = d.oMi[self._knees[k]].rotation[:, 2].tolist()
-            x[8 + k] = obs.q[qi] + atan2(cos_h * zx + sin_h * zy, zz)
-            x[10 + k] = d.v[dyn.wheel_joint_ids[k]].angular[1]
+            zx, zy, zz = oMi[self._knees[k]].rotation[:, 2].tolist()
+            x[8 + k] = q[qi] + atan2(cos_h * zx + sin_h * zy, zz)
+            x[10 + k] = velocities[dyn.wheel_joint_ids[k]].angular[1]
         x[6] = self.wheel_radius * 0.5 * (x[10] + x[11])
         x[7] = yaw_rate(obs.imu_quat, self._gyro)  # about the world vertical
         return x

@@ -150,7 +150,9 @@ _MERGE = _merge_map()
 
 def assemble_gain(K_pitch: np.ndarray, K_yaw: np.ndarray | tuple[float, float]) -> np.ndarray:
     """The full K (2, 6) of (10) from the pitch (4,) and yaw (2,) block gains."""
-    return (np.concatenate((np.ravel(K_pitch), np.ravel(K_yaw))) @ _MERGE).reshape(2, 6)
+    k = np.empty(6)
+    k[:4], k[4:] = K_pitch, K_yaw
+    return (k @ _MERGE).reshape(2, 6)
 
 
 # The pitch Lyapunov equation Ac^T P + P Ac + S = 0 in the 10 entries p of P's upper
@@ -249,10 +251,12 @@ class GainSchedule:
     def update(self, h_m: float, I_theta_kgm2: float, I_gamma_kgm2: float) -> np.ndarray:
         """K~ (2, 6) of (15) at CoM distance `h_m` [m] (12), pitch inertia about the
         axle `I_theta_kgm2` (13) and yaw inertia `I_gamma_kgm2` (14) [kg m^2]."""
-        A, B = self._model.pitch(h_m, I_theta_kgm2)
         self.last_steps = 0
-        K_p = self._pitch_newton(A, B) if self._K_pitch is not None else None
+        K_p = None
+        if self._K_pitch is not None:
+            K_p = self._pitch_newton(*self._model.pitch_rows(h_m, I_theta_kgm2))
         if K_p is None:
+            A, B = self._model.pitch(h_m, I_theta_kgm2)
             K_p = lqr(A, B, self._Q_p, np.array([[self._r_p]]))[0][0]
             self.last_method = "exact"
         else:
@@ -262,11 +266,11 @@ class GainSchedule:
         self.K = assemble_gain(K_p, K_y)
         return self.K
 
-    def _pitch_newton(self, A: np.ndarray, B: np.ndarray) -> np.ndarray | None:
-        """Warm Newton-Kleinman on the pitch ARE; None when it does not certify."""
+    def _pitch_newton(self, A_free: np.ndarray, b: np.ndarray) -> np.ndarray | None:
+        """Warm Newton-Kleinman on the pitch ARE of rows 2, 3 of A (2, 4) and B (2,); None
+        when it does not certify."""
         K = self._K_pitch
         r = self._r_p
-        A_free, b = A[2:], B[2:, 0]
         rows, cols = _TRIU
         tol2 = self.step_tol**2
         for _ in range(self.max_newton):
@@ -277,7 +281,7 @@ class GainSchedule:
                 return None
             K_next = (b @ P[2:]) / r
             step = K_next - K
-            if np.dot(step, step) <= tol2 * np.dot(K_next, K_next):
+            if step @ step <= tol2 * (K_next @ K_next):
                 return K_next
             K = K_next
         return None

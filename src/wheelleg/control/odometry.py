@@ -52,15 +52,15 @@ gyro bias of 2 mrad/s adds less than 1 mrad)."""
 def crawl_heading(imu_quat: np.ndarray) -> float:
     """Heading [rad] of the crawling torso's forward (z) axis from the IMU attitude
     (w, x, y, z): the direction of the third column of the rotation matrix."""
-    w, x, y, z = imu_quat
+    w, x, y, z = imu_quat.tolist()
     return atan2(2.0 * (y * z - w * x), 2.0 * (x * z + w * y))
 
 
 def yaw_rate(imu_quat: np.ndarray, imu_gyro_radps: np.ndarray) -> float:
     """Rate [rad/s] about the world's vertical from the IMU attitude (w, x, y, z) and
     body rates: the third row of the rotation matrix times the rates."""
-    w, x, y, z = imu_quat
-    gx, gy, gz = imu_gyro_radps
+    w, x, y, z = imu_quat.tolist()
+    gx, gy, gz = imu_gyro_radps.tolist()
     return (2.0 * (x * z - w * y) * gx + 2.0 * (y * z + w * x) * gy
             + (1.0 - 2.0 * (x * x + y * y)) * gz)
 

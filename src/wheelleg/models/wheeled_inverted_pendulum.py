@@ -252,18 +252,26 @@ class DecoupledLinearization:
         self._yaw_lever = 4.0 * R * R / (L * L)
         self._yaw_axle = 2.0 * p.I_w_kgm2
 
-    def pitch(self, h_m: float, I_theta_kgm2: float) -> tuple[np.ndarray, np.ndarray]:
-        """A (4, 4), B (4, 1) of the pitch block at CoM distance `h_m` [m] and pitch
-        inertia about the axle `I_theta_kgm2` [kg m^2]."""
+    def pitch_rows(self, h_m: float, I_theta_kgm2: float) -> tuple[np.ndarray, np.ndarray]:
+        """Rows 2, 3 of A (2, 4) and of B (2,) of the pitch block at CoM distance `h_m` [m]
+        and pitch inertia about the axle `I_theta_kgm2` [kg m^2]: the rows the posture
+        changes (rows 0, 1 are the kinematics d theta/dt = dtheta, d phi_s/dt = dphi_s)."""
         d12 = self._MbR * h_m
         det = I_theta_kgm2 * self._d22 - d12 * d12
         # D^-1 = [[i11, i12], [i12, i22]] applied to the right-hand side, term by term.
         i11, i12, i22 = self._d22 / det, -d12 / det, I_theta_kgm2 / det
         mgh = self._Mbg * h_m
         f1, f2 = self._b2 * (i11 - i12), self._b2 * (i12 - i22)
-        A = np.array([[0.0, 0.0, 1.0, 0.0], [0.0, 0.0, 0.0, 1.0],
-                      [i11 * mgh, 0.0, -f1, f1], [i12 * mgh, 0.0, -f2, f2]])
-        return A, np.array([[0.0], [0.0], [i12 - i11], [i22 - i12]])
+        return (np.array(((i11 * mgh, 0.0, -f1, f1), (i12 * mgh, 0.0, -f2, f2))),
+                np.array((i12 - i11, i22 - i12)))
+
+    def pitch(self, h_m: float, I_theta_kgm2: float) -> tuple[np.ndarray, np.ndarray]:
+        """A (4, 4), B (4, 1) of the pitch block at CoM distance `h_m` [m] and pitch
+        inertia about the axle `I_theta_kgm2` [kg m^2]."""
+        A, B = np.zeros((4, 4)), np.zeros((4, 1))
+        A[0, 2] = A[1, 3] = 1.0
+        A[2:], B[2:, 0] = self.pitch_rows(h_m, I_theta_kgm2)
+        return A, B
 
     def yaw_coefficients(self, I_gamma_kgm2: float) -> tuple[float, float]:
         """(a [1/s], beta [1/(kg m^2)]) of the yaw block ddphi_d = a dphi_d + beta u_d at

@@ -132,7 +132,8 @@ class Dynamics:
         m = self.model
         self.total_mass_kg = float(pin.computeTotalMass(m))
         self.wheel_joint_ids = [m.getJointId(f"{s}_wheel") for s in params.sides]
-        self.wheel_mass_kg = float(sum(m.inertias[j].mass for j in self.wheel_joint_ids))
+        self._wheel_inertias = [(j, m.inertias[j].copy()) for j in self.wheel_joint_ids]
+        self.wheel_mass_kg = float(sum(inertia.mass for _, inertia in self._wheel_inertias))
         self.body_mass_kg = self.total_mass_kg - self.wheel_mass_kg
         # Columns of the actuated joints in the Pinocchio velocity vector.
         self.v_index = np.array([m.idx_vs[m.getJointId(n)] for n in ACTUATED])
@@ -257,8 +258,9 @@ class Dynamics:
         m, d = self.model, self.data
         pin.ccrba(m, d, self.q, self.v)
         body = pin.SE3(_IDENTITY, d.com[0]).act(d.Ig)
-        for j in self.wheel_joint_ids:
-            body = body - d.oMi[j].act(m.inertias[j])
+        oMi = d.oMi
+        for j, inertia in self._wheel_inertias:
+            body = body - oMi[j].act(inertia)
         # Rotational inertia at the body CoM about Sigma_w's y (the axle) and z axes.
         (Ixx, Ixy, _), (_, Iyy, _), (_, _, Izz) = body.inertia.tolist()
         c, s = self._heading
