@@ -8,7 +8,7 @@ import pinocchio as pin
 import pytest
 
 from wheelleg.control.posture import balanced_stance, pitch_quat
-from wheelleg.robot.dynamics import Dynamics, build_pinocchio
+from wheelleg.robot.dynamics import Dynamics, build_pinocchio, least_norm
 from wheelleg.robot.joints import ACTUATED
 from wheelleg.robot.mjcf import compile_robot
 from wheelleg.robot.params import DEFAULT
@@ -130,6 +130,19 @@ def test_com_jacobian_matches_finite_differences():
     J, p0 = dyn.com_jacobian(), dyn.body_com()
     dyn.update(pitch_quat(0.3 + eps), q)
     np.testing.assert_allclose((dyn.body_com() - p0) / eps, J[:, 1], atol=1e-5)
+
+
+@pytest.mark.parametrize("feet", [1, 2, 3, 4, 6])
+def test_least_norm_is_numpys_minimum_norm_least_squares(feet):
+    """Full column rank, and the support problem's shape: the base rows of vertical
+    contact forces span only z force and two moments, so four feet or more are rank 3."""
+    for full_rank in (True, False):
+        A = RNG.normal(size=(6, feet))
+        if not full_rank:
+            A[0:2], A[5] = 0.0, 0.0
+        b = RNG.normal(size=6)
+        np.testing.assert_allclose(least_norm(A, b), np.linalg.lstsq(A, b, rcond=None)[0],
+                                   rtol=1e-10, atol=1e-12)
 
 
 def test_pendulum_inertias_match_mujoco():

@@ -28,7 +28,7 @@ starts kneeling), it goes straight to `kneeling`. Everything runs on the `Observ
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from math import hypot
 
 import numpy as np
@@ -118,6 +118,8 @@ class KneelController:
         self.kp, self.kd = joint_gains(params)
         self.kp[list(WHEELS)], self.kd[list(WHEELS)] = c.wheel_kp_nmprad, c.wheel_kd_nmsprad
         self.command = Command(kp=self.kp.copy(), kd=self.kd.copy())
+        # What balance is asked while lowering, whatever the operator asks: stand still.
+        self._lowering = OperatorCommand(com_height_m=c.lower_com_height_m)
         self._wheels = list(WHEELS)
         self._body = np.array([i for i in range(N_ACTUATED) if i not in WHEELS])
         self._legs = [INDEX[f"{s}_{j}"] for s in params.sides for j in ("hip_pitch", "knee")]
@@ -183,7 +185,7 @@ class KneelController:
         x = self.estimator.update(observation)
         self._elapsed = t - self._t_phase
         if self.phase == "lower":
-            return self._lower(observation, command, x)
+            return self._lower(observation, x)
         cmd = self.command
         self._cycle += 1
         if self._cycle % c.support_period == 1:
@@ -224,13 +226,10 @@ class KneelController:
             self._settle(t, x)
         return cmd
 
-    def _lower(self, observation: Observation, command: OperatorCommand,
-               x: np.ndarray) -> Command:
+    def _lower(self, observation: Observation, x: np.ndarray) -> Command:
         c = self.config
         balance = self.balance
-        op = replace(command, v_mps=0.0, yaw_rate_radps=0.0, com_height_m=c.lower_com_height_m,
-                     request=None)
-        cmd = balance.step(observation, op)
+        cmd = balance.step(observation, self._lowering)
         lowered = abs(balance.h_ref - c.lower_com_height_m) < 1e-9
         if lowered and abs(x[IDX["v_mps"]]) < c.still_speed_mps \
                 and abs(x[IDX["theta_dot_radps"]]) < c.still_rate_radps:

@@ -86,20 +86,22 @@ def build_pinocchio(params: RobotParams = DEFAULT, tree: RobotTree | None = None
 
 
 @cache
-def _gelsd_work(rows: int, cols: int) -> tuple[int, int]:
-    lwork, iwork, _ = lapack.dgelsd_lwork(rows, cols, 1)
-    return int(lwork), int(iwork)
+def _gelss_work(rows: int, cols: int) -> int:
+    work, _ = lapack.dgelss_lwork(rows, cols, 1)
+    return int(work)
 
 
 def least_norm(A: np.ndarray, b: np.ndarray) -> np.ndarray:
     """`numpy.linalg.lstsq(A, b, rcond=None)[0]` for A (m, n), n <= m, b (m,): the
-    minimum-norm least-squares solution, by LAPACK's dgelsd called directly (numpy's
-    checks and casts around it cost three times the solve at this size)."""
+    minimum-norm least-squares solution, singular values below eps max(m, n) of the
+    largest dropped. By LAPACK's plain-SVD dgelss called directly: at this size numpy's
+    checks and casts around its divide-and-conquer dgelsd cost more than the solve, and
+    dgelsd itself twice dgelss."""
     rows, cols = A.shape
-    lwork, iwork = _gelsd_work(rows, cols)
-    x, _, _, info = lapack.dgelsd(A, b[:, None], lwork, iwork, _EPS * max(rows, cols))
+    _, x, _, _, _, info = lapack.dgelss(A, b[:, None], cond=_EPS * max(rows, cols),
+                                        lwork=_gelss_work(rows, cols))
     if info != 0:
-        raise np.linalg.LinAlgError(f"dgelsd: the SVD did not converge (info {info})")
+        raise np.linalg.LinAlgError(f"dgelss: the SVD did not converge (info {info})")
     return x[:cols, 0]
 
 
@@ -222,9 +224,9 @@ class Dynamics:
         # Columns x, y, z of Sigma_w: x = y cross z is (y_y, -y_x, 0).
         return np.array(((c, -s, 0.0), (s, c, 0.0), (0.0, 0.0, 1.0)))
 
-    def to_wheel_frame(self, p_world: np.ndarray) -> np.ndarray:
+    def to_wheel_frame(self, p_world: np.ndarray | list[float]) -> np.ndarray:
         """A point of the (torso-at-origin) world frame, in Sigma_w [m]."""
-        x, y, z = (float(a) for a in p_world)
+        x, y, z = p_world
         ox, oy, oz = self._origin
         c, s = self._heading
         dx, dy = x - ox, y - oy
