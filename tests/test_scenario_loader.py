@@ -198,6 +198,19 @@ def test_name_and_source_are_not_yaml_keys(tmp_path: Path) -> None:
             id="wrong-type-bool",
         ),
         pytest.param(
+            {"duration_s": True}, "duration_s: must be a number, got true", id="bool-for-number"
+        ),
+        pytest.param(
+            {"robot": {"perturbation": {"com_offset_m": [0.0, True, 0.0]}}},
+            "robot.perturbation.com_offset_m: must be a number, got [0.0, True, 0.0]",
+            id="bool-in-vector",
+        ),
+        pytest.param(
+            {"autonomy": {"enabled": 1}},
+            "autonomy.enabled: input should be true or false, got 1",
+            id="number-for-bool",
+        ),
+        pytest.param(
             {"world": {"tunnels": [{**TUNNEL, "clearance_m": -0.1}]}},
             "world.tunnels[0].clearance_m: must be greater than 0, got -0.1",
             id="negative-clearance",

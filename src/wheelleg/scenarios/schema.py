@@ -10,7 +10,8 @@ from __future__ import annotations
 
 import difflib
 import numbers
-from typing import Annotated, Any, Literal
+from types import NoneType, UnionType
+from typing import Annotated, Any, Literal, Union, get_args, get_origin
 
 import numpy as np
 from pydantic import (
@@ -93,21 +94,46 @@ LengthVec3 = Annotated[tuple[Length, Length, Length], _fixed_length(3)]
 CoordinateVec3 = Annotated[tuple[Coordinate, Coordinate, Coordinate], _fixed_length(3)]
 
 
+def _numbers_only(annotation: Any) -> bool:
+    """The field takes numbers and nothing else: float or int, optional, or a tuple or
+    list of them (pydantic would take a YAML true as 1)."""
+    origin, args = get_origin(annotation), get_args(annotation)
+    if origin is Annotated:
+        return _numbers_only(args[0])
+    if origin in (Union, UnionType, tuple, list):
+        members = [a for a in args if a is not NoneType]
+        return bool(members) and all(_numbers_only(a) for a in members)
+    return annotation in (float, int)
+
+
+def _has_bool(value: Any) -> bool:
+    return isinstance(value, bool) or (isinstance(value, list) and any(map(_has_bool, value)))
+
+
 class StrictModel(BaseModel):
-    """Base of every scenario model: unknown keys and non-finite numbers are errors."""
+    """Base of every scenario model: unknown keys, non-finite numbers, booleans for
+    numbers and numbers for booleans are errors."""
 
     model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
 
     @model_validator(mode="before")
     @classmethod
-    def _reject_unknown_keys(cls, data: Any) -> Any:
-        # Done here rather than by extra="forbid" alone, to suggest the key meant.
+    def _reject_unknown_keys_and_mixed_types(cls, data: Any) -> Any:
+        # Unknown keys are found here rather than by extra="forbid" alone, to suggest the
+        # key meant.
         if isinstance(data, dict):
-            for key in data:
-                if key not in cls.model_fields:
+            for key, value in data.items():
+                field = cls.model_fields.get(key)
+                if field is None:
                     close = difflib.get_close_matches(str(key), list(cls.model_fields), n=1)
                     hint = f" (did you mean {close[0]!r}?)" if close else ""
                     raise KeyPathError((str(key),), f"unknown key{hint}")
+                if _numbers_only(field.annotation) and _has_bool(value):
+                    raise KeyPathError((key,), f"must be a number, got {show_value(value)}")
+                if field.annotation in (bool, bool | None) and value is not None \
+                        and not isinstance(value, bool):
+                    raise KeyPathError((key,), f"input should be true or false, got "
+                                               f"{show_value(value)}")
         return data
 
 
