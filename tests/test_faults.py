@@ -14,11 +14,13 @@ import pytest
 import yaml
 
 from wheelleg.control.events import Event
-from wheelleg.control.supervisor import Supervisor
+from wheelleg.control.posture import tilt_rad
+from wheelleg.control.supervisor import TIP_OVER_RAD, Supervisor
 from wheelleg.control.types import Command, Mode
 from wheelleg.eval.campaign import scenario_yaml
 from wheelleg.eval.runner import prepare, run_scenario
 from wheelleg.eval.telemetry import read_telemetry
+from wheelleg.models.crawl_kinematics import CRAWL_TORSO_PITCH_RAD
 from wheelleg.robot.joints import ACTUATED, INDEX, N_ACTUATED
 from wheelleg.scenarios import ScenarioError, load_scenario
 from wheelleg.scenarios.schema import Scenario
@@ -245,7 +247,8 @@ def closed_loop(s: Scenario, seconds: float) -> tuple[Simulation, Supervisor, li
     """Run the loop as the runner does; every event, and a trace of the true state."""
     sim, supervisor, timeline = prepare(s)
     events: list[Event] = []
-    trace: dict[str, list[Any]] = {"base_z_m": [], "tau": [], "estimate": [], "mode": []}
+    trace: dict[str, list[Any]] = {"base_z_m": [], "base_quat": [], "tau": [], "estimate": [],
+                                   "mode": []}
     for _ in range(round(seconds / sim.dt)):
         obs = sim.observe()
         cmd = supervisor.step(obs, timeline.at(obs.time_s))
@@ -255,6 +258,7 @@ def closed_loop(s: Scenario, seconds: float) -> tuple[Simulation, Supervisor, li
         sim.events.clear()
         supervisor.events.clear()
         trace["base_z_m"].append(sim.data.qpos[2])
+        trace["base_quat"].append(sim.data.qpos[3:7].copy())
         trace["tau"].append(sim.tau.copy())
         trace["estimate"].append(supervisor.estimate.copy())
         trace["mode"].append(supervisor.mode)
@@ -341,4 +345,33 @@ def test_a_harder_push_during_the_kneeling_fall_ends_safe() -> None:
     assert supervisor.mode is Mode.SAFE
     fault = next(e for e in events if e.kind == "fault")
     assert "kneel failed" in fault.message and fault.data == {"from": "kneel", "to": "safe"}
+    assert np.isfinite(trace["tau"]).all() and np.isfinite(trace["estimate"]).all()
+
+
+def side_push_while_crawling(force_n: float) -> Scenario:
+    return Scenario.model_validate({
+        "description": "side push while crawling", "duration_s": 3.0,
+        "robot": {"initial": {"mode": "crawl", "pose": "crawl", "torso_height_m": 0.35}},
+        "disturbances": {"pushes": [{"t_s": 0.5, "force_n": [0.0, force_n, 0.0],
+                                     "duration_s": 0.2}]}})
+
+
+def test_crawl_rides_out_a_side_push_it_can_take() -> None:
+    # 80 N s: the robot leans over onto its left wheels by 26 deg, rocks back and settles.
+    _, _, events, trace = closed_loop(side_push_while_crawling(400.0), 3.0)
+    assert (trace["mode"] == Mode.CRAWL).all() and not events
+    tilt = np.array([tilt_rad(q, CRAWL_TORSO_PITCH_RAD) for q in trace["base_quat"]])
+    assert 0.4 < tilt.max() < TIP_OVER_RAD and tilt[-1] < 0.01
+    assert np.isfinite(trace["tau"]).all()
+
+
+def test_crawl_rolled_over_by_a_side_push_goes_safe_and_says_why() -> None:
+    # 160 N s rolls the crawling robot onto its side: no balance model of its own says
+    # so, the torso's tilt from the crawling attitude does, before it lands.
+    _, supervisor, events, trace = closed_loop(side_push_while_crawling(800.0), 1.5)
+    assert supervisor.mode is Mode.SAFE
+    fault = next(e for e in events if e.kind == "fault")
+    assert "crawl failed: torso tipped" in fault.message
+    assert fault.data == {"from": "crawl", "to": "safe"}
+    assert 0.7 < fault.t_s < 0.9
     assert np.isfinite(trace["tau"]).all() and np.isfinite(trace["estimate"]).all()

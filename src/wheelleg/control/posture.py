@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from math import acos, sqrt
+from math import acos, cos, sin, sqrt
 
 import numpy as np
 
@@ -17,6 +17,17 @@ from wheelleg.robot.params import RobotParams
 def pitch_quat(pitch_rad: float) -> np.ndarray:
     """Attitude (w, x, y, z) of a torso pitched `pitch_rad` [rad] about y (+: forward)."""
     return np.array([np.cos(pitch_rad / 2), 0.0, np.sin(pitch_rad / 2), 0.0])
+
+
+def tilt_rad(imu_quat: np.ndarray, pitch_rad: float) -> float:
+    """Angle [rad] between the world vertical and the torso axis that is vertical when
+    the torso is pitched `pitch_rad` [rad] about y, whatever its heading: how far the
+    IMU attitude (w, x, y, z) has tipped from that nominal one."""
+    w, x, y, z = imu_quat.tolist()
+    # Third row of the rotation matrix times the nominal vertical (-sin p, 0, cos p).
+    up = (-2.0 * (x * z - w * y) * sin(pitch_rad)
+          + (1.0 - 2.0 * (x * x + y * y)) * cos(pitch_rad))
+    return acos(min(max(up, -1.0), 1.0))
 
 
 def arm_posture(q: np.ndarray, params: RobotParams) -> None:

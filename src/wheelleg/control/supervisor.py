@@ -7,6 +7,7 @@ robot left as it is), and falls back to the safe mode when the fall detector fir
 
 from __future__ import annotations
 
+from math import degrees
 from typing import Protocol
 
 import numpy as np
@@ -19,8 +20,9 @@ from wheelleg.control.joint_hold import JointHold, Passive, SafeDamping
 from wheelleg.control.kneel import KneelController
 from wheelleg.control.motion_library import MotionPlayer, motion
 from wheelleg.control.path_follower import CrawlPath
-from wheelleg.control.posture import support_feet
+from wheelleg.control.posture import support_feet, tilt_rad
 from wheelleg.control.types import Command, Mode, Observation, OperatorCommand, Request
+from wheelleg.models.crawl_kinematics import CRAWL_TORSO_PITCH_RAD
 from wheelleg.robot.dynamics import Dynamics
 from wheelleg.robot.params import DEFAULT, RobotParams
 
@@ -49,6 +51,10 @@ WHY_NOT: dict[tuple[Mode, Request], str] = {
     (Mode.CRAWL, Request.STAND): "standing recovery is not implemented yet",
 }
 """Reasons for refusals a person would ask about."""
+TIP_OVER_RAD = 0.8
+"""Tilt of the torso from its nominal attitude past which a crawling or holding robot
+is falling over [rad] (46 deg: well past the steepest slope a scenario can have, 30
+deg). Balance and kneeling judge their falls by their own models."""
 
 
 class Supervisor:
@@ -77,6 +83,8 @@ class Supervisor:
             Mode.KNEEL_TO_CRAWL: MotionPlayer(motion("kneel_to_crawl", params), self.estimator),
             Mode.SAFE: SafeDamping(params),
         }
+        self._attitudes = {Mode.CRAWL: CRAWL_TORSO_PITCH_RAD, Mode.HOLD: torso_pitch_rad}
+        """Nominal torso pitch [rad] of the modes watched for tipping over."""
         if initial_mode not in self.controllers:
             raise ValueError(f"no controller for initial mode {initial_mode.value!r}")
         self.mode = initial_mode
@@ -114,12 +122,18 @@ class Supervisor:
         self.estimator.update(observation)
         if self.mode in HANDOVER and self.controllers[self.mode].done:
             self._switch(t, HANDOVER[self.mode], f"{self.mode.value} done")
-        # A mode controller that can tell it has failed (balance, kneeling) says so.
+        # A mode controller that can tell it has failed (balance, kneeling) says so;
+        # crawling and holding are watched for tipping over.
         falling = getattr(self.controllers[self.mode], "falling", None)
         if not self._fresh and falling is not None and falling():
             theta = self.estimator.x[0]
             what = "fall detected" if self.mode is Mode.BALANCE else f"{self.mode.value} failed"
             self._switch(t, Mode.SAFE, f"{what}: CoM tilt {theta:.2f} rad", "fault")
+        elif not self._fresh and self.mode in self._attitudes:
+            tilt = tilt_rad(observation.imu_quat, self._attitudes[self.mode])
+            if tilt > TIP_OVER_RAD:
+                self._switch(t, Mode.SAFE, f"{self.mode.value} failed: torso tipped "
+                             f"{degrees(tilt):.0f} deg from its attitude", "fault")
         controller = self.controllers[self.mode]
         if self._fresh:
             self._fresh = False
