@@ -15,7 +15,7 @@ import yaml
 
 from wheelleg.control.events import Event
 from wheelleg.control.posture import tilt_rad
-from wheelleg.control.supervisor import TIP_OVER_RAD, Supervisor
+from wheelleg.control.supervisor import IMU_TIMEOUT_S, TIP_OVER_RAD, Supervisor
 from wheelleg.control.types import Command, Mode
 from wheelleg.eval.campaign import scenario_yaml
 from wheelleg.eval.runner import prepare, run_scenario
@@ -375,3 +375,36 @@ def test_crawl_rolled_over_by_a_side_push_goes_safe_and_says_why() -> None:
     assert fault.data == {"from": "crawl", "to": "safe"}
     assert 0.7 < fault.t_s < 0.9
     assert np.isfinite(trace["tau"]).all() and np.isfinite(trace["estimate"]).all()
+
+
+def test_balance_goes_safe_when_the_imu_falls_silent() -> None:
+    # A 2 s dropout: the driver says how old the held reading is, and past
+    # IMU_TIMEOUT_S balance stops, instead of driving its wheels blind (the same
+    # reading frozen, not aged, is found only when it comes back: see above).
+    s = balancing([{"kind": "imu_dropout", "t_s": 0.6, "duration_s": 2.0}])
+    _, supervisor, events, trace = closed_loop(s, 1.5)
+    assert supervisor.mode is Mode.SAFE
+    detected = [e for e in events if e.kind == "fault"][1]
+    assert detected.message == "balance -> safe: IMU silent for 160 ms"
+    assert detected.t_s == pytest.approx(0.6 + IMU_TIMEOUT_S, abs=2e-3)
+    assert np.isfinite(trace["tau"]).all() and np.isfinite(trace["estimate"]).all()
+
+
+def test_balance_rides_out_a_short_imu_dropout() -> None:
+    s = balancing([{"kind": "imu_dropout", "t_s": 0.6, "duration_s": 0.1}])
+    _, _, events, trace = closed_loop(s, 2.0)
+    assert (trace["mode"] == Mode.BALANCE).all() and trace["base_z_m"].min() > 0.7
+    assert [e.kind for e in events] == ["fault", "info"]  # injected, ended
+
+
+def test_crawling_goes_on_through_an_imu_dropout_with_one_warning() -> None:
+    s = Scenario.model_validate({
+        "description": "IMU dropout while crawling", "duration_s": 2.0,
+        "robot": {"initial": {"mode": "crawl", "pose": "crawl", "torso_height_m": 0.35}},
+        "disturbances": {"faults": [{"kind": "imu_dropout", "t_s": 0.5, "duration_s": 0.5}]}})
+    _, _, events, trace = closed_loop(s, 1.5)
+    assert (trace["mode"] == Mode.CRAWL).all()
+    warnings = [e for e in events if e.kind == "warning"]
+    assert len(warnings) == 1 and "IMU silent" in warnings[0].message
+    assert warnings[0].t_s == pytest.approx(0.5 + IMU_TIMEOUT_S, abs=2e-3)
+    assert np.ptp(trace["base_z_m"][400:]) < 0.002  # held its posture throughout

@@ -267,6 +267,9 @@ class BalanceController:
         self.stances.write(self.h_ref, (self.h_ref - h_prev) / dt, cmd.q_ref, cmd.dq_ref)
         return cmd
 
+    needs_imu = True
+    """Balancing stands on the IMU's attitude and rates."""
+
     def falling(self) -> bool:
         """The CoM tilt is past recovery."""
         return abs(self.estimator.x[IDX["theta_rad"]]) > self.config.fall_theta_rad

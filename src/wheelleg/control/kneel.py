@@ -149,6 +149,11 @@ class KneelController:
         z = min(dyn.frame_position(f"{s}_calf")[2] for s in self.params.sides)
         return float(z + self._pad_offset)
 
+    @property
+    def needs_imu(self) -> bool:
+        """Kneeling down stands on the IMU until the knees are down and still."""
+        return self.phase != "kneeling"
+
     def falling(self) -> bool:
         """The kneel has failed: tipping backward while falling, or no knee contact
         `fall_timeout_s` after the fall began."""

@@ -55,6 +55,12 @@ TIP_OVER_RAD = 0.8
 """Tilt of the torso from its nominal attitude past which a crawling or holding robot
 is falling over [rad] (46 deg: well past the steepest slope a scenario can have, 30
 deg). Balance and kneeling judge their falls by their own models."""
+IMU_TIMEOUT_S = 0.16
+"""An IMU reading older than this [s] ends a mode that stands on it (balancing, and
+kneeling down until the knees are down) in the safe mode: balance rides out 150 ms of
+a held reading while accelerating and falls at 200 ms, and left running blind it would
+drive its wheels on the ground until the IMU came back. Statically stable modes go on,
+with a warning."""
 
 
 class Supervisor:
@@ -91,6 +97,7 @@ class Supervisor:
         self._fresh = True
         self.events: list[Event] = []
         self.estimate = self.estimator.x
+        self._imu_warned = False
 
     def _switch(self, t: float, mode: Mode, why: str, kind: str = "mode") -> None:
         self.events.append(Event(t, kind, f"{self.mode.value} -> {mode.value}: {why}",
@@ -115,10 +122,25 @@ class Supervisor:
             return
         self._switch(t, target, f"operator requested {request.value}")
 
+    def _imu_silent(self, t: float, age_s: float) -> None:
+        if self.mode in (Mode.PASSIVE, Mode.SAFE):
+            return
+        silent = f"IMU silent for {1e3 * age_s:.0f} ms"
+        if getattr(self.controllers[self.mode], "needs_imu", False):
+            self._switch(t, Mode.SAFE, silent, "fault")
+        elif not self._imu_warned:
+            self._imu_warned = True
+            self.events.append(Event(t, "warning", f"{silent}: {self.mode.value} goes on, "
+                                     "statically stable", {"mode": self.mode.value}))
+
     def step(self, observation: Observation, command: OperatorCommand) -> Command:
         t = observation.time_s
         if command.request is not None:
             self._request(t, command.request)
+        if observation.imu_age_s > IMU_TIMEOUT_S:
+            self._imu_silent(t, observation.imu_age_s)
+        elif observation.imu_age_s == 0.0:
+            self._imu_warned = False
         self.estimator.update(observation)
         if self.mode in HANDOVER and self.controllers[self.mode].done:
             self._switch(t, HANDOVER[self.mode], f"{self.mode.value} done")

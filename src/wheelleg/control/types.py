@@ -36,6 +36,9 @@ class Observation:
     """Force of the calf on the wheel assembly in each ankle frame [N], (2, 3)."""
     ankle_torque_nm: np.ndarray
     """Torque of the calf on the wheel assembly in each ankle frame [N m], (2, 3)."""
+    imu_age_s: float = 0.0
+    """Age of the IMU reading [s]: 0 when fresh; through a dropout the driver keeps the
+    last reading and says how old it is."""
 
 
 @dataclass

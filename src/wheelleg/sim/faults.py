@@ -6,8 +6,8 @@ do, never on the controllers (which must cope, or go safe):
 - `imu_freeze`: the IMU keeps sending its last reading (a hung attitude filter). The
   driver cannot tell: attitude, rates and specific force repeat, reported as fresh.
 - `imu_dropout`: the IMU sends nothing. As real drivers do, the last reading is kept
-  (not NaN) and its age is known: `imu_age_s`, 1 ms in the window's first cycle,
-  growing by 1 ms a cycle.
+  (not NaN) and its age is known: the observation's `imu_age_s`, 1 ms in the window's
+  first cycle, growing by 1 ms a cycle.
 - `encoder_spike`: a joint encoder's position reads off by `offset_deg`, for the whole
   window or in single-cycle spikes at `spike_rate_hz`. The drive's position loop and
   the controller read the same encoder, so both see it; the velocity reading (motor
@@ -214,6 +214,7 @@ class FaultInjector:
                 self._keep_imu(obs)
             obs.imu_quat, obs.imu_gyro_radps, obs.imu_accel_mps2 = self._imu
             self.imu_age_s = obs.time_s - self._imu_t if self._dropout else 0.0
+            obs.imu_age_s = self.imu_age_s
         elif self._watch_imu:
             self._keep_imu(obs)
             self.imu_age_s = 0.0
