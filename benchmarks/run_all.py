@@ -232,9 +232,22 @@ def rows(r: dict[str, Any]) -> list[tuple[str, str, str, str]]:
     return out
 
 
+def cpu_model() -> str:
+    """The processor's name as Linux reports it (platform.processor() is often empty)."""
+    try:
+        with open("/proc/cpuinfo") as f:
+            for line in f:
+                if line.startswith("model name"):
+                    return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or "unknown"
+
+
 def markdown(r: dict[str, Any]) -> str:
     h = r["host"]
-    lines = [f"Benchmarks, {h['cpus']} CPUs, Python {h['python']}, MuJoCo {h['mujoco']}; "
+    lines = [f"Benchmarks, {h['cpus']} CPUs ({h['cpu']}), Python {h['python']}, "
+             f"MuJoCo {h['mujoco']}; "
              f"load average {h['load_before'][0]:.1f} before, {h['load_after'][0]:.1f} after; "
              f"{r['wall_time_s']:.0f} s in all.", "",
              "| benchmark | case | result | detail |", "|---|---|---|---|"]
@@ -251,7 +264,7 @@ def main() -> None:
     ap.add_argument("--out", type=Path, default=Path("runs"), help="folder for the results")
     args = ap.parse_args()
     t0 = time.perf_counter()
-    host = {"cpus": os.cpu_count(), "python": platform.python_version(),
+    host = {"cpus": os.cpu_count(), "cpu": cpu_model(), "python": platform.python_version(),
             "mujoco": mujoco.__version__, "load_before": os.getloadavg()}
     r: dict[str, Any] = {"host": host}
     # The campaign first, while this process is small (see `campaign`).
