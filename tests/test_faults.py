@@ -247,8 +247,8 @@ def closed_loop(s: Scenario, seconds: float) -> tuple[Simulation, Supervisor, li
     """Run the loop as the runner does; every event, and a trace of the true state."""
     sim, supervisor, timeline = prepare(s)
     events: list[Event] = []
-    trace: dict[str, list[Any]] = {"base_z_m": [], "base_quat": [], "tau": [], "estimate": [],
-                                   "mode": []}
+    trace: dict[str, list[Any]] = {"base_m": [], "base_z_m": [], "base_quat": [], "tau": [],
+                                   "estimate": [], "mode": []}
     for _ in range(round(seconds / sim.dt)):
         obs = sim.observe()
         cmd = supervisor.step(obs, timeline.at(obs.time_s))
@@ -257,6 +257,7 @@ def closed_loop(s: Scenario, seconds: float) -> tuple[Simulation, Supervisor, li
         events += sim.events + supervisor.events
         sim.events.clear()
         supervisor.events.clear()
+        trace["base_m"].append(sim.data.qpos[:3].copy())
         trace["base_z_m"].append(sim.data.qpos[2])
         trace["base_quat"].append(sim.data.qpos[3:7].copy())
         trace["tau"].append(sim.tau.copy())
@@ -408,3 +409,18 @@ def test_crawling_goes_on_through_an_imu_dropout_with_one_warning() -> None:
     assert len(warnings) == 1 and "IMU silent" in warnings[0].message
     assert warnings[0].t_s == pytest.approx(0.5 + IMU_TIMEOUT_S, abs=2e-3)
     assert np.ptp(trace["base_z_m"][400:]) < 0.002  # held its posture throughout
+
+
+def test_hold_brakes_the_wheels_where_they_are_through_a_push() -> None:
+    # 10 N s from behind on the crawling posture: braked only by their speed, the drive
+    # wheels let it roll 2 cm away; braked in place they give 4 mm and pull it back.
+    s = Scenario.model_validate({
+        "description": "push on the held crawling posture", "duration_s": 3.0,
+        "robot": {"initial": {"mode": "hold", "pose": "crawl", "torso_height_m": 0.35}},
+        "disturbances": {"pushes": [{"t_s": 1.0, "force_n": [50.0, 0.0, 0.0],
+                                     "duration_s": 0.2}]}})
+    _, supervisor, events, trace = closed_loop(s, 3.0)
+    assert supervisor.mode is Mode.HOLD and not events
+    before, base = trace["base_m"][999, :2], trace["base_m"][:, :2]
+    assert np.linalg.norm(base - before, axis=1).max() > 0.003  # the push moved it
+    assert np.linalg.norm(base[-1] - before) < 0.002

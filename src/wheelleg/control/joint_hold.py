@@ -10,6 +10,12 @@ from wheelleg.robot.dynamics import Dynamics
 from wheelleg.robot.joints import N_ACTUATED, WHEELS, arm, leg
 from wheelleg.robot.params import DEFAULT, RobotParams
 
+WHEEL_BRAKE_KP_NMPRAD = 200.0
+"""Position gain of drive wheels braked in place [N m/rad] (assumed: 1 cm of rolling,
+0.08 rad, costs 16 N m, well inside the hub motors' 40 N m)."""
+WHEEL_BRAKE_KD_NMSPRAD = 8.0
+"""Their speed gain [N m s/rad] (the crawl controller's)."""
+
 
 def joint_gains(params: RobotParams = DEFAULT,
                 stiffness: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
@@ -33,7 +39,8 @@ class Passive:
 
 
 class JointHold:
-    """Holds a joint posture by position control, wheels braked by speed control.
+    """Holds a joint posture by position control, the drive wheels braked where they are
+    when the hold starts.
 
     With `support` (the feet the posture stands on and the torso pitch) the drives also
     get the static torques of that posture as feed-forward, from the dynamics library,
@@ -44,13 +51,20 @@ class JointHold:
                  stiffness: float = 1.0, support: tuple[list[str], float] | None = None,
                  dynamics: Dynamics | None = None) -> None:
         self.command = Command()
-        self.command.kp, self.command.kd = joint_gains(params, stiffness)
+        kp, kd = joint_gains(params, stiffness)
+        kp[list(WHEELS)], kd[list(WHEELS)] = WHEEL_BRAKE_KP_NMPRAD, WHEEL_BRAKE_KD_NMSPRAD
+        self.command.kp, self.command.kd = kp, kd
         self.command.q_ref = np.asarray(q_hold, dtype=float).copy()
+        self._wheels = list(WHEELS)
         if support is not None:
             feet, torso_pitch = support
             dyn = dynamics or Dynamics(params)
             dyn.update(pitch_quat(torso_pitch), self.command.q_ref)
             self.command.tau_ff = dyn.support_torques(feet)[0]
+
+    def start(self, observation: Observation) -> None:
+        """Brake the wheels at their measured angles (encoders count continuously)."""
+        self.command.q_ref[self._wheels] = observation.q[self._wheels]
 
     def step(self, observation: Observation, command: OperatorCommand) -> Command:
         return self.command

@@ -32,7 +32,7 @@ from scipy.optimize import least_squares
 
 from wheelleg.control.estimator import Estimator
 from wheelleg.control.events import Event
-from wheelleg.control.joint_hold import joint_gains
+from wheelleg.control.joint_hold import WHEEL_BRAKE_KD_NMSPRAD, WHEEL_BRAKE_KP_NMPRAD, joint_gains
 from wheelleg.control.posture import DEFAULT_TORSO_HEIGHT_M, pitch_quat
 from wheelleg.control.types import Command, Observation, OperatorCommand
 from wheelleg.models.crawl_kinematics import CRAWL_TORSO_PITCH_RAD, crawl_posture
@@ -416,11 +416,6 @@ def motion(name: str, params: RobotParams) -> MotionPlan:
 
 # -- playing a motion ------------------------------------------------------------------
 
-WHEEL_KP_NMPRAD = 200.0
-"""Position gain of the drive wheels holding the axle in place [N m/rad] (assumed: 1 cm
-of rolling, 0.08 rad, costs 16 N m, well inside the hub motors' 40 N m)."""
-WHEEL_KD_NMSPRAD = 8.0
-"""Their speed gain [N m s/rad] (the crawl controller's)."""
 MARGIN_EVERY = 50
 """Control cycles between two estimates of the support margin (one costs about a
 kinematics pass, four frame placements and the hull: every 50 ms watches motions that
@@ -444,7 +439,7 @@ class MotionPlayer:
         self.estimator = estimator
         params = estimator.dyn.params
         kp, kd = joint_gains(params)
-        kp[list(WHEELS)], kd[list(WHEELS)] = WHEEL_KP_NMPRAD, WHEEL_KD_NMSPRAD
+        kp[list(WHEELS)], kd[list(WHEELS)] = WHEEL_BRAKE_KP_NMPRAD, WHEEL_BRAKE_KD_NMSPRAD
         self.command = Command(kp=kp, kd=kd)
         self._joints = np.array([i for i in range(N_ACTUATED) if i not in WHEELS])
         self._wheels = list(WHEELS)

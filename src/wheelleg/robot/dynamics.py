@@ -93,10 +93,10 @@ def _gelss_work(rows: int, cols: int) -> int:
 
 def least_norm(A: np.ndarray, b: np.ndarray) -> np.ndarray:
     """`numpy.linalg.lstsq(A, b, rcond=None)[0]` for A (m, n), n <= m, b (m,): the
-    minimum-norm least-squares solution, singular values below eps max(m, n) of the
-    largest dropped. By LAPACK's plain-SVD dgelss called directly: at this size numpy's
-    checks and casts around its divide-and-conquer dgelsd cost more than the solve, and
-    dgelsd itself twice dgelss."""
+    minimum-norm least-squares solution, singular values below eps max(m, n) times the
+    largest dropped. By LAPACK's plain-SVD dgelss, called directly: at these sizes
+    (6 x 2 to 6 x 6) numpy's checks around its divide-and-conquer dgelsd cost more than
+    the solve, and dgelsd itself takes twice as long as dgelss."""
     rows, cols = A.shape
     _, x, _, _, _, info = lapack.dgelss(A, b[:, None], cond=_EPS * max(rows, cols),
                                         lwork=_gelss_work(rows, cols))
