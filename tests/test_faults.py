@@ -367,8 +367,9 @@ def test_crawl_rides_out_a_side_push_it_can_take() -> None:
 
 
 def test_crawl_rolled_over_by_a_side_push_goes_safe_and_says_why() -> None:
-    # 160 N s rolls the crawling robot onto its side: no balance model of its own says
-    # so, the torso's tilt from the crawling attitude does, before it lands.
+    # 160 N s rolls the crawling robot onto its side. Crawling has no balance model to
+    # say so; the torso's tilt from the crawling attitude does, some 40 ms after the push
+    # (the body meets the ground at about 0.9 s).
     _, supervisor, events, trace = closed_loop(side_push_while_crawling(800.0), 1.5)
     assert supervisor.mode is Mode.SAFE
     fault = next(e for e in events if e.kind == "fault")
