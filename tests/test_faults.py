@@ -247,8 +247,8 @@ def closed_loop(s: Scenario, seconds: float) -> tuple[Simulation, Supervisor, li
     """Run the loop as the runner does; every event, and a trace of the true state."""
     sim, supervisor, timeline = prepare(s)
     events: list[Event] = []
-    trace: dict[str, list[Any]] = {"base_m": [], "base_z_m": [], "base_quat": [], "tau": [],
-                                   "estimate": [], "mode": []}
+    trace: dict[str, list[Any]] = {"base_m": [], "base_quat": [], "tau": [], "estimate": [],
+                                   "mode": []}
     for _ in range(round(seconds / sim.dt)):
         obs = sim.observe()
         cmd = supervisor.step(obs, timeline.at(obs.time_s))
@@ -258,7 +258,6 @@ def closed_loop(s: Scenario, seconds: float) -> tuple[Simulation, Supervisor, li
         sim.events.clear()
         supervisor.events.clear()
         trace["base_m"].append(sim.data.qpos[:3].copy())
-        trace["base_z_m"].append(sim.data.qpos[2])
         trace["base_quat"].append(sim.data.qpos[3:7].copy())
         trace["tau"].append(sim.tau.copy())
         trace["estimate"].append(supervisor.estimate.copy())
@@ -279,7 +278,7 @@ def test_balance_rides_out_a_50_ms_imu_freeze_while_accelerating() -> None:
     s = balancing([{"kind": "imu_freeze", "t_s": 0.6, "duration_s": 0.05}])
     _, supervisor, events, trace = closed_loop(s, 2.5)
     assert (trace["mode"] == Mode.BALANCE).all()
-    assert trace["base_z_m"].min() > 0.7  # upright throughout
+    assert trace["base_m"][:, 2].min() > 0.7  # upright throughout
     assert np.isfinite(trace["tau"]).all() and np.isfinite(trace["estimate"]).all()
     assert abs(supervisor.estimate[6] - 1.0) < 0.05  # and at its 1 m/s
     assert [e.kind for e in events] == ["fault", "info"]
@@ -395,7 +394,7 @@ def test_balance_goes_safe_when_the_imu_falls_silent() -> None:
 def test_balance_rides_out_a_short_imu_dropout() -> None:
     s = balancing([{"kind": "imu_dropout", "t_s": 0.6, "duration_s": 0.1}])
     _, _, events, trace = closed_loop(s, 2.0)
-    assert (trace["mode"] == Mode.BALANCE).all() and trace["base_z_m"].min() > 0.7
+    assert (trace["mode"] == Mode.BALANCE).all() and trace["base_m"][:, 2].min() > 0.7
     assert [e.kind for e in events] == ["fault", "info"]  # injected, ended
 
 
@@ -409,7 +408,7 @@ def test_crawling_goes_on_through_an_imu_dropout_with_one_warning() -> None:
     warnings = [e for e in events if e.kind == "warning"]
     assert len(warnings) == 1 and "IMU silent" in warnings[0].message
     assert warnings[0].t_s == pytest.approx(0.5 + IMU_TIMEOUT_S, abs=2e-3)
-    assert np.ptp(trace["base_z_m"][400:]) < 0.002  # held its posture throughout
+    assert np.ptp(trace["base_m"][400:, 2]) < 0.002  # held its posture throughout
 
 
 def test_hold_brakes_the_wheels_where_they_are_through_a_push() -> None:

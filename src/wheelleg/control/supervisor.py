@@ -125,13 +125,13 @@ class Supervisor:
     def _imu_silent(self, t: float, age_s: float) -> None:
         if self.mode in (Mode.PASSIVE, Mode.SAFE):
             return
-        silent = f"IMU silent for {1e3 * age_s:.0f} ms"
         if getattr(self.controllers[self.mode], "needs_imu", False):
-            self._switch(t, Mode.SAFE, silent, "fault")
+            self._switch(t, Mode.SAFE, f"IMU silent for {1e3 * age_s:.0f} ms", "fault")
         elif not self._imu_warned:
             self._imu_warned = True
-            self.events.append(Event(t, "warning", f"{silent}: {self.mode.value} goes on, "
-                                     "statically stable", {"mode": self.mode.value}))
+            self.events.append(Event(t, "warning", f"IMU silent for {1e3 * age_s:.0f} ms: "
+                                     f"{self.mode.value} goes on, statically stable",
+                                     {"mode": self.mode.value}))
 
     def step(self, observation: Observation, command: OperatorCommand) -> Command:
         t = observation.time_s
