@@ -1,8 +1,8 @@
 """Every benchmark in one table: control cycle per mode, gain update, QP solve,
 closed-loop real-time factor per built-in scenario, campaign throughput, peak memory.
 
-    .venv/bin/python benchmarks/run_all.py [--seconds 5] [--trials 16] [--workers 2]
-                                           [--out runs]
+    .venv/bin/python benchmarks/run_all.py [--seconds 5] [--rounds 3] [--trials 16]
+                                           [--workers 2] [--out runs]
 
 Prints the table and writes it to OUT/benchmarks.md, with every number in
 OUT/benchmarks.json. Five to six minutes on the project's 2-core machine. Timings are
@@ -79,15 +79,26 @@ def host_speed(steps: int = 5000) -> dict[str, float]:
     return percentiles(raw_block(sim, steps) / 1e3)
 
 
-def control_cycles(seconds: float) -> dict[str, Any]:
-    """Supervisor `step` [us] per mode, pooled over the modes' scenarios."""
+def control_cycles(seconds: float, rounds: int) -> dict[str, Any]:
+    """Supervisor `step` [us] per mode, pooled over the modes' scenarios and `rounds`
+    passes through them. The host's noise comes and goes over minutes (the same code
+    has given a mode's p99 anywhere from 150 to 240 us from one minute to the next), so
+    the pooled p99 is the figure and each round's p99 shows the spread around it."""
     pooled: dict[str, list[np.ndarray]] = defaultdict(list)
+    per_round: dict[str, list[float]] = defaultdict(list)
     sources: dict[str, list[str]] = defaultdict(list)
-    for name, window in CYCLE_SCENARIOS.items():
-        for mode, t_us in cycles(name, window or seconds).items():
-            pooled[mode].append(t_us)
-            sources[mode].append(name)
-    return {mode: {**percentiles(np.concatenate(parts)), "scenarios": sources[mode]}
+    for _ in range(rounds):
+        this_round: dict[str, list[np.ndarray]] = defaultdict(list)
+        for name, window in CYCLE_SCENARIOS.items():
+            for mode, t_us in cycles(name, window or seconds).items():
+                this_round[mode].append(t_us)
+                if name not in sources[mode]:
+                    sources[mode].append(name)
+        for mode, parts in this_round.items():
+            pooled[mode] += parts
+            per_round[mode].append(float(np.percentile(np.concatenate(parts), 99)))
+    return {mode: {**percentiles(np.concatenate(parts)), "scenarios": sources[mode],
+                   "p99_per_round": per_round[mode]}
             for mode, parts in pooled.items()}
 
 
@@ -198,7 +209,9 @@ def rows(r: dict[str, Any]) -> list[tuple[str, str, str, str]]:
         out.append(("control cycle", mode, f"p50 {s['p50']:.0f} us, p99 {s['p99']:.0f} us",
                     f"{s['n']} cycles ({', '.join(s['scenarios'])}); p99/p50 "
                     f"{s['p99_over_p50']:.1f}; p99 {s['p99'] / raw['p50']:.1f} raw steps; "
-                    f"max {s['max']:.0f} us; p99 <= {CYCLE_TARGET_US:.0f} us: {ok}"))
+                    f"max {s['max']:.0f} us; p99 of each of {len(s['p99_per_round'])} rounds "
+                    f"{min(s['p99_per_round']):.0f}-{max(s['p99_per_round']):.0f} us; "
+                    f"p99 <= {CYCLE_TARGET_US:.0f} us: {ok}"))
     g = r["gain_update_us"]
     out.append(("gain update", "GainSchedule.update",
                 f"p50 {g['schedule']['p50']:.1f} us, p99 {g['schedule']['p99']:.1f} us",
@@ -259,6 +272,8 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seconds", type=float, default=5.0,
                     help="simulated window per scenario for the cycle timings [s]")
+    ap.add_argument("--rounds", type=int, default=3,
+                    help="passes through the cycle scenarios, interleaved and pooled")
     ap.add_argument("--trials", type=int, default=16, help="campaign trials")
     ap.add_argument("--workers", type=int, default=2, help="campaign workers")
     ap.add_argument("--out", type=Path, default=Path("runs"), help="folder for the results")
@@ -270,7 +285,7 @@ def main() -> None:
     # The campaign first, while this process is small (see `campaign`).
     r["campaign"] = campaign(args.trials, args.workers)
     r["host_mj_step_us"] = host_speed()
-    r["control_cycle_us"] = control_cycles(args.seconds)
+    r["control_cycle_us"] = control_cycles(args.seconds, args.rounds)
     r["gain_update_us"] = gain_update()
     r["qp_solve_us"] = qp_solve()
     r["realtime_factor"] = realtime_factors()

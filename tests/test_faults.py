@@ -333,6 +333,20 @@ def test_kneel_rides_out_a_push_during_its_fall(tmp_path: Path) -> None:
     assert phases["fall"] < push.t_s < phases["land"]  # the push lands mid-fall
 
 
+def test_a_push_that_stalls_the_kneeling_fall_over_the_axle_still_lands(tmp_path: Path) -> None:
+    # 13.5 N s instead of 10 (14 tips the robot backward): the CoM comes back over the
+    # axle and hovers there before the fall goes on.
+    s = load_scenario("push_during_kneel")
+    push = s.disturbances.pushes[0].model_copy(update={"force_n": (-135.0, 0.0, 0.0)})
+    s = s.model_copy(update={"disturbances": s.disturbances.model_copy(
+        update={"pushes": [push]})})
+    result = run_scenario(s, tmp_path, plots=False)
+    assert result.metrics["success"], result.metrics["expectations"]
+    events = [json.loads(line) for line in (tmp_path / "events.jsonl").read_text().splitlines()]
+    phases = {e["data"].get("phase"): e["t_s"] for e in events if e["kind"] == "info"}
+    assert phases["land"] - phases["fall"] > 1.5  # longer than the nominal fall, 0.6 s, 2.5 times
+
+
 def test_a_harder_push_during_the_kneeling_fall_ends_safe() -> None:
     # From the lowered squat, so the fall starts at 0.45 s; 20 N s from the front at 0.7 s.
     s = Scenario.model_validate({

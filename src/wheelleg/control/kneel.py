@@ -88,8 +88,14 @@ class KneelConfig:
     [m/s] ..."""
     still_s: float = 0.2
     """... for this long [s]."""
-    fall_timeout_s: float = 1.5
-    """No knee contact this long after the fall began is a fault [s]."""
+    fall_timeout_s: float = 3.0
+    """No knee contact this long after the fall began is a fault [s]. A push against the
+    fall can bring the CoM back over the axle, where it hovers before it goes on: on
+    braked wheels it leaves the top like an inverted pendulum, over some
+    sqrt(h / g) ln(theta_end / theta_0), 1-2 s from a few milliradians. In the
+    `push_during_kneel` campaign such falls landed up to 2.1 s after they began; at
+    1.5 s the fault sent them to the safe mode, whose damping let them drop. A fall
+    tipping backward is caught at once, by the tilt."""
     support_period: int = 5
     """Control cycles between two updates of the static feed-forward."""
 
