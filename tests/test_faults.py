@@ -324,11 +324,16 @@ def test_balance_goes_safe_on_a_severe_fault_and_says_why(case: str) -> None:
         assert detected.t_s == pytest.approx(1.6, abs=2e-3)
 
 
+def kneel_phases(run_dir: Path) -> dict[str, float]:
+    """When [s] each kneeling phase began, from a run folder's event log."""
+    events = [json.loads(line) for line in (run_dir / "events.jsonl").read_text().splitlines()]
+    return {e["data"].get("phase"): e["t_s"] for e in events if e["kind"] == "info"}
+
+
 def test_kneel_rides_out_a_push_during_its_fall(tmp_path: Path) -> None:
     result = run_scenario(load_scenario("push_during_kneel"), tmp_path, plots=False)
     assert result.metrics["success"], result.metrics["expectations"]
-    events = [json.loads(line) for line in (tmp_path / "events.jsonl").read_text().splitlines()]
-    phases = {e["data"].get("phase"): e["t_s"] for e in events if e["kind"] == "info"}
+    phases = kneel_phases(tmp_path)
     push = load_scenario("push_during_kneel").disturbances.pushes[0]
     assert phases["fall"] < push.t_s < phases["land"]  # the push lands mid-fall
 
@@ -342,9 +347,8 @@ def test_a_push_that_stalls_the_kneeling_fall_over_the_axle_still_lands(tmp_path
         update={"pushes": [push]})})
     result = run_scenario(s, tmp_path, plots=False)
     assert result.metrics["success"], result.metrics["expectations"]
-    events = [json.loads(line) for line in (tmp_path / "events.jsonl").read_text().splitlines()]
-    phases = {e["data"].get("phase"): e["t_s"] for e in events if e["kind"] == "info"}
-    assert phases["land"] - phases["fall"] > 1.5  # longer than the nominal fall, 0.6 s, 2.5 times
+    phases = kneel_phases(tmp_path)
+    assert phases["land"] - phases["fall"] > 1.5  # 2.5 times the nominal 0.6 s fall
 
 
 def test_a_harder_push_during_the_kneeling_fall_ends_safe() -> None:
