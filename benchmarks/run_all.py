@@ -82,7 +82,7 @@ def host_speed(steps: int = 5000) -> dict[str, float]:
 def control_cycles(seconds: float, rounds: int) -> dict[str, Any]:
     """Supervisor `step` [us] per mode, pooled over the modes' scenarios and `rounds`
     passes through them. The host's noise comes and goes over minutes (the same code
-    has given a mode's p99 anywhere from 150 to 240 us from one minute to the next), so
+    has given a round's p99 anywhere from 140 to 270 us from one minute to the next), so
     the pooled p99 is the figure and each round's p99 shows the spread around it."""
     pooled: dict[str, list[np.ndarray]] = defaultdict(list)
     per_round: dict[str, list[float]] = defaultdict(list)

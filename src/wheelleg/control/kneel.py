@@ -91,8 +91,8 @@ class KneelConfig:
     fall_timeout_s: float = 3.0
     """No knee contact this long after the fall began is a fault [s]. A push against the
     fall can bring the CoM back over the axle, where it hovers before it goes on: on
-    braked wheels it leaves the top like an inverted pendulum, over some
-    sqrt(h / g) ln(theta_end / theta_0), 1-2 s from a few milliradians. In the
+    braked wheels it leaves the top like an inverted pendulum, in some
+    sqrt(h / g) ln(theta_end / theta_0): a second from a milliradian at h = 0.36 m. In the
     `push_during_kneel` campaign such falls landed up to 2.1 s after they began; at
     1.5 s the fault sent them to the safe mode, whose damping let them drop. A fall
     tipping backward is caught at once, by the tilt."""
