@@ -129,7 +129,7 @@ def test_held_imu_repeats_the_last_reading_for_exactly_the_window(kind: str) -> 
         seen.append(np.concatenate((obs.imu_quat, obs.imu_gyro_radps, obs.imu_accel_mps2)))
         sd = sim.data.sensordata
         truth.append(np.concatenate((sd[sim._quat], sd[sim._gyro], sd[sim._acc])))
-        age.append(sim.faults.imu_age_s)
+        age.append(obs.imu_age_s)
         sim.apply(Command())
         sim.step()
     seen, truth, age = np.array(seen), np.array(truth), np.array(age)

@@ -114,10 +114,6 @@ class FaultInjector:
         self._imu_held = self._dropout = False
         self._encoders: list[int] = []
         self._scaled = False
-        self.imu_age_s = 0.0
-        """Age of the IMU reading the last observation carries [s], the time since it
-        was received: 0 unless a dropout holds it (a freeze is reported as fresh: the
-        driver cannot tell)."""
         self.q_offset = np.zeros(N_ACTUATED)
         """This cycle's encoder position errors [rad]."""
         self.torque_scale = np.ones(N_ACTUATED)
@@ -213,11 +209,10 @@ class FaultInjector:
             if self._imu is None:  # held from the very first reading: that one repeats
                 self._keep_imu(obs)
             obs.imu_quat, obs.imu_gyro_radps, obs.imu_accel_mps2 = self._imu
-            self.imu_age_s = obs.time_s - self._imu_t if self._dropout else 0.0
-            obs.imu_age_s = self.imu_age_s
+            # A freeze is reported as fresh: the driver cannot tell.
+            obs.imu_age_s = obs.time_s - self._imu_t if self._dropout else 0.0
         elif self._watch_imu:
             self._keep_imu(obs)
-            self.imu_age_s = 0.0
         if self._encoders:
             obs.q = obs.q + self.q_offset
 
