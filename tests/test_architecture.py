@@ -108,8 +108,9 @@ def test_evaluation_reads_the_simulator_through_its_truth_only():
                  for m in _sim_modules(f) if m != "wheelleg.sim.truth"
                  and not (f.name == "runner.py" and m == "wheelleg.sim.simulation")]
     assert offenders == []
+    # The campaign package runs trials through the runner: it is the runner's side.
     modules = [f"wheelleg.eval.{f.stem}" for f in _files() if _layer(f) == "eval"
-               and f.stem not in ("__init__", "runner", "campaign")]
+               and f.parent.name == "eval" and f.stem not in ("__init__", "runner")]
     code = "import sys\n" + "".join(f"import {m}\n" for m in modules) + \
         "print('mujoco' in sys.modules)"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)

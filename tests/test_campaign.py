@@ -30,7 +30,10 @@ from wheelleg.eval.campaign import (
     scenario_yaml,
     wilson_interval,
 )
+from wheelleg.eval.campaign.report import label, unit
+from wheelleg.eval.campaign.spec import numeric_key
 from wheelleg.scenarios import Scenario, load_scenario
+from wheelleg.scenarios.schema import Perturbation, Sensors
 
 DOCS = Path(__file__).resolve().parents[1] / "docs" / "campaigns.md"
 
@@ -127,7 +130,11 @@ BAD_SPECS = {
     "three_ends": ("sensors: {imu_gyro_noise_radps: [0, 1, 2]}\n",
                    "sensors.imu_gyro_noise_radps: must be a range [min, max]"),
     "zero_mass": ("perturbation: {mass_scale: [0.0, 1.0]}\n",
-                  "perturbation.mass_scale[0]: must be greater than 0, got 0.0"),
+                  "perturbation.mass_scale[0]: must be at least 0.5, got 0.0"),
+    "beyond_the_key": ("perturbation: {friction_scale: [0.5, 6.0]}\n",
+                       "perturbation.friction_scale[1]: must be at most 5, got 6.0"),
+    "vector_check": ("perturbation: {com_offset_m: [[0, 0.3], [0, 0], [0, 0]]}\n",
+                     "perturbation.com_offset_m: the ranges' max ends: must be within 0.2 m"),
     "vector_of_two": ("perturbation: {com_offset_m: [[0, 1], [0, 1]]}\n",
                       "perturbation.com_offset_m: must be a list of 3 ranges"),
     "latency": ("sensors: {latency_ms: [0, 60]}\n",
@@ -184,6 +191,57 @@ def test_docs_show_the_default_spec():
     for key in (*RandomizationSpec.model_fields, *PerturbationSpec.model_fields,
                 *SensorSpec.model_fields, *PushSpec.model_fields):
         assert f"`{key}`" in text, f"docs/campaigns.md does not document {key}"
+
+
+def test_the_spec_has_a_range_for_each_numeric_scenario_key():
+    for spec, model in ((PerturbationSpec, Perturbation), (SensorSpec, Sensors)):
+        numeric = [k for k, f in model.model_fields.items() if numeric_key(f.annotation)]
+        assert list(spec.model_fields) == numeric
+        for key in numeric:
+            assert spec.model_fields[key].description == model.model_fields[key].description
+
+
+def _bounds(info) -> dict[str, float]:
+    return {b: getattr(m, b) for m in info.metadata for b in ("ge", "gt", "le", "lt")
+            if getattr(m, b, None) is not None}
+
+
+@pytest.mark.parametrize("group", ["perturbation", "sensors"])
+def test_each_range_end_is_held_to_its_scenario_key_bounds(group, tmp_path):
+    # The key's default is a value it accepts; a step past any bound of the key is not.
+    def load(ranges):
+        path = tmp_path / "spec.yaml"
+        path.write_text(yaml.safe_dump({group: ranges}))
+        return load_spec(path)
+
+    model = {"perturbation": Perturbation, "sensors": Sensors}[group]
+    checked = 0
+    for key, info in model.model_fields.items():
+        kind = numeric_key(info.annotation)
+        if kind is None or kind[1]:
+            continue
+        d = info.default
+        load({key: [d, d]})
+        for bound, value in _bounds(info).items():
+            end, beyond = (0, value - 1) if bound in ("ge", "gt") else (1, value + 1)
+            rng = [beyond, d] if end == 0 else [d, beyond]
+            with pytest.raises(CampaignError, match=re.escape(f"{group}.{key}[{end}]: must be")):
+                load({key: rng})
+            checked += 1
+    assert checked >= 3
+
+
+def test_the_split_draws_the_trials_main_drew():
+    # The spec and the draws moved into eval/campaign/; main's draws of a fixed seed,
+    # recorded before the move, must come out unchanged, to the last bit.
+    golden = json.loads((Path(__file__).parent / "data" / "campaign_draws_main.json")
+                        .read_text())
+    spec = RandomizationSpec.model_validate(yaml.safe_load(golden["spec"]))
+    trials = make_trials(load_scenario(golden["scenario"]), spec, len(golden["trials"]),
+                         golden["seed"])
+    assert [{"index": t.index, "seed": t.seed, "draw": t.draw} for t in trials] == \
+        golden["trials"]
+    assert any(t.draw["push_count"] == 2 for t in trials)
 
 
 # --- drawing trials --------------------------------------------------------------------
@@ -291,9 +349,52 @@ def _check_campaign(result, spec: RandomizationSpec) -> None:
         assert f["seed"] == table[k]["seed"] and f["failed"] == "drift_m"
         assert f["reproduce"] == (f"wheelleg run {(out / 'trials').resolve()}/{k:04d}/tiny.yaml "
                                   f"--seed {f['seed']}")
-    plots = {p.name for p in (out / "plots").glob("*.png")}
-    assert {"hist_drift_m.png", "success_vs_mass_scale.png", "success_vs_push_count.png"} <= plots
+    _check_report(result, table, summary)
     assert result.exit_code == 1
+
+
+def _check_report(result, table, summary) -> None:
+    """The report page: its summary, failures and metric table agree with summary.json,
+    and each figure it shows is a PNG in figures/ (every one of them shown)."""
+    out = result.out_dir
+    assert result.report == out / "report.html" and not (out / "plots").exists()
+    md = (out / "report.md").read_text()
+    page = (out / "report.html").read_text()
+    ok, n = summary["success"]["count"], summary["trials_run"]
+    lo, hi = summary["success"]["wilson95"]
+    assert f"| succeeded | {ok} ({100 * ok / n:.1f} %) |" in md
+    assert f"| Wilson 95 % interval | {100 * lo:.1f}-{100 * hi:.1f} % |" in md
+    for f in summary["failures"]:
+        row = table[f["trial"]]
+        cause = f"drift_m: drift_m = {row['drift_m']:.4g} (expected <= 0.01)"
+        assert f"| {f['trial']} | {f['seed']} | {cause} | {f['reproduce']} |" in md
+    drift = summary["metrics"]["drift_m"]
+    assert (f"| drift_m | m | {drift['p5']:.4g} | {drift['p50']:.4g} | {drift['p95']:.4g} | "
+            f"{drift['n']} |") in md
+    shown = re.findall(r"!\[[^]]*\]\((figures/[^)]+)\)", md)
+    assert shown == re.findall(r"<img src='(figures/[^']+)'", page)
+    assert sorted(shown) == sorted(f"figures/{p.name}" for p in (out / "figures").iterdir())
+    judged = md.split("## Judged metrics")[1].split("\n## ")[0]
+    assert "figures/hist_drift_m.png" in judged  # the one numeric metric the scenario bounds
+    assert {"figures/success_vs_mass_scale.png", "figures/success_vs_push_count.png",
+            "figures/hist_body_contacts.png"} <= set(shown)
+    from PIL import Image
+
+    for name in shown:
+        with Image.open(out / name) as image:
+            assert image.format == "PNG" and image.size == (500, 350)
+
+
+@pytest.mark.parametrize(("key", "expected"), [
+    ("drift_m", "m"), ("v_rmse_mps", "m/s"), ("yaw_rate_rmse_radps", "rad/s"),
+    ("imu_accel_noise_mps2", "m/s²"), ("latency_ms", "ms"), ("control_cycle_us_p99", "µs"),
+    ("push_impulse_max_ns", "N s"), ("push_force_max_n", "N"), ("fall_time_s", "s"),
+    ("mass_scale", "-"), ("body_contacts", "count"), ("push_count", "count"),
+    ("pitch_max_abs_rad", "rad"), ("realtime_factor", None),
+])
+def test_axis_units_come_from_the_key(key, expected):
+    assert unit(key) == expected
+    assert label(key) == (f"{key} [{expected}]" if expected else key)
 
 
 def test_local_campaign_writes_consistent_results(local_campaign, tiny):

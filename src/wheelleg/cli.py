@@ -241,6 +241,8 @@ def cmd_campaign(args: argparse.Namespace) -> int:
         print(f"  FAIL trial {f['trial']} ({f['failed']}): {f['reproduce']}")
     if len(s["failures"]) > 20:
         print(f"  ... {len(s['failures']) - 20} more failures in {out / 'summary.json'}")
+    if result.report is not None:
+        print(f"  report: {result.report} ({result.report.with_suffix('.md').name} beside it)")
     return result.exit_code
 
 
