@@ -55,3 +55,36 @@ def test_the_truth_com_is_the_robots_own_in_a_world_of_heavy_obstacles(tmp_path)
     assert m.body_mass.sum() - m.body_subtreemass[m.body(ROOT).id] > 300.0
     assert tel["com_height_m"].min() > 0.6  # balancing upright throughout
     assert tel["axle_x_m"][-1] > 0.2  # and driving into the tunnel
+
+
+def test_the_state_now_is_the_telemetry_row_of_its_cycle(tmp_path):
+    """`Truth.now()`, called once a cycle, gives what the telemetry's columns give for
+    that cycle's row (to 1e-9: its rates divide rounding by the 1 ms cycle), contacts
+    with a tunnel too, and the heading unwrapped as it turns through 180 degrees."""
+    scenario = Scenario.model_validate({
+        "description": "into a narrow tunnel", "duration_s": 1.2,
+        "world": {"tunnels": [{"start": {"x_m": -0.35, "yaw_deg": 175.0}, "clearance_m": 1.2,
+                               "width_m": 0.45, "segments": [{"straight_m": 2.0}]}]},
+        "robot": {"initial": {"mode": "balance", "pose": "stand", "yaw_deg": 175.0}},
+        "operator": {"timeline": [{"t_s": 0.1, "v_mps": 0.8, "ramp_s": 0.3},
+                                  {"t_s": 0.3, "yaw_rate_radps": 1.0, "ramp_s": 0.2}]}})
+    rows: list[dict[str, float]] = []
+    truth = {}
+
+    def now(lp: RunLoop) -> None:
+        if not truth:
+            truth["t"] = lp.robot.truth()
+        rows.append(truth["t"].now())
+
+    _, tel = closed_loop(scenario, telemetry=tmp_path / "telemetry.parquet",
+                         after_command=(now,))
+    keys = set(rows[0])
+    assert {"time_s", "com_height_m", "theta_rad", "v_mps", "yaw_rate_radps", "base_z_m",
+            "com_world_x_m", "torso_pitch_rad", "contacts_floor_hit", "contacts_tunnel"} <= keys
+    assert not keys & {"q_left_knee", "knee_force_n", "robot_top_z_m", "foot_left_wheel_z_m"}
+    for key in keys:
+        np.testing.assert_allclose([r[key] for r in rows], tel[key], atol=1e-9, rtol=0,
+                                   err_msg=key)
+    assert tel["contacts_tunnel"].max() > 0  # the tunnel's wall was touched
+    assert tel["yaw_w_rad"].max() > np.pi > tel["torso_yaw_rad"].max()
+    assert np.abs(tel["yaw_rate_radps"]).max() > 0.5 and tel["v_mps"].max() > 0.5

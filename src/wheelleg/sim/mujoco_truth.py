@@ -7,6 +7,7 @@ the truth costs a few microseconds a cycle.
 
 from __future__ import annotations
 
+from math import asin, atan2, cos, pi, sin
 from typing import TYPE_CHECKING
 
 import mujoco
@@ -61,6 +62,7 @@ class MujocoTruth(Truth):
         self.geoms = RobotGeoms(m)
         self._geom = np.zeros((n, self.geoms.n, GEOM_ROW))
         self._prev: dict[str, float] | None = None
+        self._now_prev: tuple[float, ...] | None = None
 
     def capture(self, row: int) -> None:
         d = self.sim.data
@@ -69,6 +71,51 @@ class MujocoTruth(Truth):
         self._xpos[row] = d.xpos
         self._com[row] = d.subtree_com[self.robot_body]
         self.geoms.capture(d, self._geom[row])
+
+    def now(self) -> dict[str, float]:
+        # The pose part of `columns` for one cycle, in scalar arithmetic: numpy's per-call
+        # overhead makes the vector form cost half a millisecond for one row.
+        sim, d = self.sim, self.sim.data
+        lx, ly, lz = d.xpos[self.wheels[0]].tolist()
+        rx, ry, rz = d.xpos[self.wheels[1]].tolist()
+        ox, oy, oz = 0.5 * (lx + rx), 0.5 * (ly + ry), 0.5 * (lz + rz)
+        yaw = atan2(-(lx - rx), ly - ry)
+        c, s = cos(yaw), sin(yaw)
+        m, (ml, mr) = self.total_mass, self.wheel_mass.tolist()
+        body = m - (ml + mr)
+        com = [(m * g - (ml * a + mr * b)) / body for g, a, b in
+               zip(d.subtree_com[self.robot_body].tolist(), (lx, ly, lz), (rx, ry, rz),
+                   strict=True)]
+        relx, rely, relz = com[0] - ox, com[1] - oy, com[2] - oz
+        cx, cz = c * relx + s * rely, relz
+        theta = atan2(cx, cz)
+        w, x, y, z = d.sensordata[sim.sensor_slice["imu_quat"]].tolist()
+        base = d.xpos[self.robot_body].tolist()
+        prev = self._now_prev or (ox, oy, yaw, cx, cz, theta)
+        step = yaw - prev[2]
+        if abs(step) >= pi:  # np.unwrap's rule, as `columns` applies it
+            step = (step + pi) % (2 * pi) - pi
+        yaw_w = prev[2] + step
+        self._now_prev = (ox, oy, yaw_w, cx, cz, theta)
+        dt = self.dt
+        sens = d.sensordata
+        return {
+            "time_s": float(d.time),
+            "torso_roll_rad": atan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y)),
+            "torso_pitch_rad": asin(min(1.0, max(-1.0, 2 * (w * y - z * x)))),
+            "torso_yaw_rad": atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z)),
+            "base_x_m": base[0], "base_y_m": base[1], "base_z_m": base[2],
+            "axle_x_m": ox, "axle_y_m": oy, "axle_z_m": oz,
+            "com_x_m": cx, "com_y_m": -s * relx + c * rely, "com_z_m": cz,
+            "com_world_x_m": com[0], "com_world_y_m": com[1], "com_world_z_m": com[2],
+            "com_height_m": cz, "theta_rad": theta,
+            "v_mps": c * ((ox - prev[0]) / dt) + s * ((oy - prev[1]) / dt),
+            "yaw_w_rad": yaw_w, "yaw_rate_radps": step / dt,
+            "com_vx_mps": (cx - prev[3]) / dt, "com_vz_mps": (cz - prev[4]) / dt,
+            "theta_dot_radps": (theta - prev[5]) / dt,
+            **{f"contacts_{group}": float(sens[sim.contact_slices[group]].sum())
+               for group in (BODY, KNEE, FLOOR_HIT, TUNNEL)},
+        }
 
     def columns(self, n: int) -> dict[str, np.ndarray]:
         sim = self.sim

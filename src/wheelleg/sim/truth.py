@@ -5,7 +5,8 @@ A backend's `Truth` copies, once a control cycle, what evaluation needs of the t
 into a chunk of rows (`capture`, a plain copy: this runs in the 1 kHz loop), and derives
 the named telemetry columns from a chunk at once (`columns`): the robot's CoM relative to
 the wheel axle, its attitude and speeds, its joints and the torques applied, foot
-positions, contacts, the knee pads' force, how far it reaches into the tunnels. `params`
+positions, contacts, the knee pads' force, how far it reaches into the tunnels; and, for
+a consumer that needs it every cycle, the state now (`now`). `params`
 are the true robot's parameters (the nominal ones with the scenario's perturbation).
 The MuJoCo backend's is `sim.mujoco_truth.MujocoTruth`.
 """
@@ -56,3 +57,12 @@ class Truth(ABC):
     def columns(self, n: int) -> dict[str, np.ndarray]:
         """The named columns of the chunk's first `n` rows, (n,) each; rates continue
         from the previous chunk's last row."""
+
+    def now(self) -> dict[str, float]:
+        """The state now, for a consumer that needs it every cycle (the Gymnasium
+        environment's reward and termination): `time_s` and the columns of the robot's
+        attitude, base, axle, body CoM, speeds and contacts (not the feet, joints,
+        torques, knee force or tunnel probes) for the current cycle, its rates from the
+        previous call (zero at the first). Call it once a control cycle; it is
+        independent of `capture` and `columns`."""
+        raise NotImplementedError(f"{type(self).__name__} has no per-cycle state")
