@@ -8,7 +8,7 @@ between them is plugged in as per-cycle hooks, not written into copies of the lo
   so they see the state at the cycle's time with the estimate made from it and the
   torque applied from it (the telemetry row);
 - `after_step` hooks run once the period has passed (a video frame, real-time pacing,
-  the viewer's sync); one that returns a reason (a string) stops the run, and the
+  the progress line, the viewer's sync); one that returns a reason (a string) stops the run, and the
   reason goes to the events as a warning (a signal, a closed viewer).
 
 Each hook is called with the loop, whose `observation`, `operator_command` and
@@ -19,12 +19,14 @@ writes into; a robot that cannot go on (`RobotStopped`) ends the run with a faul
 from __future__ import annotations
 
 import signal
+import sys
 import time
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
-from typing import Protocol
+from typing import Protocol, TextIO
 
 import numpy as np
+from tqdm import tqdm
 
 from wheelleg.control.events import Event, EventSink
 from wheelleg.control.types import Command, Controller, Observation, OperatorCommand
@@ -104,6 +106,49 @@ class Realtime:
         ahead = self.robot.time_s - (time.perf_counter() - self._t0)
         if ahead > 0:
             time.sleep(ahead)
+
+
+class Progress:
+    """An `after_step` hook that shows a run's progress on a terminal: simulated time
+    against the run's `duration_s` [s], the real-time factor, and the controller's mode
+    (its `mode`, when it has one). It shows only when `stream` (default stderr) is a
+    terminal, unless `show` says otherwise, and only once the run has lasted `delay_s`
+    [s] of wall time: a short run, or one whose output goes to a file or a pipe, stays
+    quiet. Updated every `every_s` [s] of simulated time, so it costs the loop one
+    comparison a cycle. Made before a video's progress bar, it is the top one of the
+    two (tqdm stacks its bars); `close` clears it."""
+
+    def __init__(self, duration_s: float, stream: TextIO | None = None,
+                 show: bool | None = None, delay_s: float = 1.0, every_s: float = 0.1) -> None:
+        stream = sys.stderr if stream is None else stream
+        show = stream.isatty() if show is None else show
+        self.every_s = every_s
+        self.bar = tqdm(total=round(duration_s, 3), desc="run", unit="s", file=stream,
+                        disable=not show, delay=delay_s, leave=False, dynamic_ncols=True,
+                        bar_format="{desc}: {percentage:3.0f}%|{bar}| {n:.1f}/{total:.1f} s "
+                                   "simulated [{elapsed}<{remaining}{postfix}]")
+        self._next_s = every_s
+        self._wall0 = time.perf_counter()
+        self._t0: float | None = None
+
+    def __call__(self, loop: RunLoop) -> None:
+        t = loop.robot.time_s
+        if self._t0 is None:
+            self._t0 = t - loop.robot.dt_s
+        if t < self._next_s:
+            return
+        self._next_s = t + self.every_s
+        wall = time.perf_counter() - self._wall0
+        mode = getattr(loop.controller, "mode", None)
+        text = f"{(t - self._t0) / wall:.2f}x real time" if wall > 0 else ""
+        if mode is not None:
+            text += f", {getattr(mode, 'value', mode)}"
+        self.bar.set_postfix_str(text, refresh=False)
+        self.bar.update(round(t, 3) - self.bar.n)
+
+    def close(self) -> None:
+        """Clear the progress line."""
+        self.bar.close()
 
 
 @contextmanager

@@ -28,7 +28,7 @@ from wheelleg.eval.kneel_metrics import kneel_metrics, motion_metrics
 from wheelleg.eval.metrics import generic_metrics, support_margins
 from wheelleg.eval.telemetry import TelemetryWriter, read_telemetry
 from wheelleg.eval.tunnel_metrics import tunnel_metrics
-from wheelleg.loop import Realtime, RunLoop, stop_on_signals
+from wheelleg.loop import Progress, Realtime, RunLoop, stop_on_signals
 from wheelleg.models.kneel import stable_region
 from wheelleg.operator.timeline import Timeline
 from wheelleg.planning.crawl_path import crawl_path
@@ -96,9 +96,10 @@ def _write_json(path: Path, obj: Any) -> None:
 
 def run_scenario(scenario: Scenario, out_dir: Path, seed: int | None = None,
                  video: bool | VideoOptions = False, realtime: bool = False,
-                 plots: bool = True) -> RunResult:
+                 plots: bool = True, progress: bool | None = None) -> RunResult:
     """Simulate `scenario`, write the run folder `out_dir`, return the metrics. `video`:
-    also render video.mp4 (`True`: with the default `VideoOptions`)."""
+    also render video.mp4 (`True`: with the default `VideoOptions`). `progress`: show
+    the run's progress on stderr (`loop.Progress`); None: when stderr is a terminal."""
     seed = scenario.seed if seed is None else seed
     out_dir.mkdir(parents=True, exist_ok=True)
     # A run folder holds one run: what an earlier run left there would mix in.
@@ -113,7 +114,7 @@ def run_scenario(scenario: Scenario, out_dir: Path, seed: int | None = None,
     metrics: dict[str, Any] = {"scenario": scenario.name, "seed": seed, "completed": False,
                                "success": False}
     try:
-        metrics.update(_simulate(scenario, out_dir, seed, events, video, realtime))
+        metrics.update(_simulate(scenario, out_dir, seed, events, video, realtime, progress))
     except Exception as exc:  # a bug must still leave a complete run folder
         events.emit(Event(0.0, "fault", f"run aborted: {type(exc).__name__}: {exc}",
                            {"traceback": traceback.format_exc()}))
@@ -180,11 +181,15 @@ def prepare(scenario: Scenario, seed: int | None = None,
 
 
 def _simulate(scenario: Scenario, out_dir: Path, seed: int, events: EventLog,
-              video: bool | VideoOptions, realtime: bool) -> dict[str, Any]:
+              video: bool | VideoOptions, realtime: bool,
+              progress: bool | None) -> dict[str, Any]:
     loop = prepare(scenario, seed, events)
     sim = loop.robot
     telemetry = TelemetryWriter(out_dir / "telemetry.parquet", sim.truth())
     loop.after_command.append(telemetry.capture)
+    # Before the video's bar, so that it is the top line of the two.
+    shown = Progress(scenario.duration_s, show=progress)
+    loop.after_step.append(shown)
     recorder = None
     if video:
         options = video if isinstance(video, VideoOptions) else VideoOptions()
@@ -194,9 +199,12 @@ def _simulate(scenario: Scenario, out_dir: Path, seed: int, events: EventLog,
     if realtime:
         loop.after_step.append(Realtime(sim))
     n_steps = round(scenario.duration_s / sim.dt_s)
-    with stop_on_signals() as stop:
-        loop.after_step.append(stop)
-        done = loop.run(n_steps)
+    try:
+        with stop_on_signals() as stop:
+            loop.after_step.append(stop)
+            done = loop.run(n_steps)
+    finally:
+        shown.close()
     telemetry.flush()
     if recorder is not None:
         recorder.close()

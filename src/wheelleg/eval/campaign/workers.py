@@ -71,7 +71,8 @@ def run_trial(scenario: Scenario, out_dir: Path, keep_telemetry: bool) -> dict[s
     """Runs one trial into `out_dir` (plots off) and returns its metrics. The telemetry
     of a successful trial is deleted unless `keep_telemetry`: the trial's scenario
     file reproduces it."""
-    result = run_scenario(scenario, out_dir, plots=False)
+    # No progress line: the campaign's own bar is the terminal's.
+    result = run_scenario(scenario, out_dir, plots=False, progress=False)
     if not keep_telemetry and result.exit_code == 0:
         shutil.rmtree(out_dir / "telemetry.parquet", ignore_errors=True)
     return result.metrics
