@@ -11,14 +11,14 @@ DEMO ?= mission
 $(BIN)/wheelleg: pyproject.toml
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet -e ".[dev,ray,export]"
+	$(BIN)/python -m pip install --quiet -e ".[dev,ray,export,gym]"
 	touch $@
 
 demo: $(BIN)/wheelleg
 	MUJOCO_GL=egl $(BIN)/wheelleg run $(DEMO) --out runs/$(DEMO)
 
 test: $(BIN)/wheelleg
-	$(BIN)/ruff check src tests benchmarks docs
+	$(BIN)/ruff check src tests benchmarks docs examples
 	$(BIN)/python docs/build_api.py --check
 	$(BIN)/python -m pytest
 
