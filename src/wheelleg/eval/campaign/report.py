@@ -147,6 +147,7 @@ def _histogram(plt: Any, key: str, values: np.ndarray, judged: list[Expectation]
         ax.legend(loc="best")
     ax.set_xlabel(label(key))
     ax.set_ylabel("trials")
+    ax.yaxis.get_major_locator().set_params(integer=True)  # counts: no 2.5 trials
     bound_text = ", ".join(e.bound for e in judged)
     ax.set_title(f"{key} over {values.size} trials" + (f" (judged {bound_text})"
                                                        if judged else ""), fontsize=9)
