@@ -298,6 +298,18 @@ class Dynamics:
         tau = g - Jz.T @ f
         return tau[self.v_index], f
 
+    def subtree_inertia(self, joints: list[str]) -> pin.Inertia:
+        """Mass properties of the bodies the named joints carry (each joint's subtree,
+        drive wheels included) in the current posture, about the (torso-at-origin) world
+        frame's origin, world axes: sum over the bodies of their placed inertias. Needs
+        `update` with the attitude and joints."""
+        m, oMi = self.model, self.data.oMi
+        total = pin.Inertia.Zero()
+        for name in joints:
+            for k in m.subtrees[self._joint_id[name]]:
+                total += oMi[k].act(m.inertias[k])
+        return total
+
     def frame_position(self, name: str) -> np.ndarray:
         """Origin of a body frame (e.g. 'left_wheel', 'left_calf' = knee) in Sigma_w [m]."""
         placement = pin.updateFramePlacement(self.model, self.data, self._frame_id[name])
