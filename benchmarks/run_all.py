@@ -37,6 +37,7 @@ import quadprog  # noqa: E402
 from bench_control_cycle import cycles  # noqa: E402
 from bench_gain_update import sequence  # noqa: E402
 from bench_sim_loop import raw_block  # noqa: E402
+from bench_standup import QP_TARGET_US, standup_round  # noqa: E402
 from wheelleg.control.lqr import GainSchedule, exact_gain  # noqa: E402
 from wheelleg.eval.campaign import run_campaign  # noqa: E402
 from wheelleg.eval.runner import prepare, run_scenario  # noqa: E402
@@ -50,10 +51,12 @@ CYCLE_SCENARIOS: dict[str, float | None] = {
     "kneel": 10.0,
     "crawl_to_kneel": None,
     "kneel_to_crawl": None,
+    "stand_recovery": 6.0,
 }
 """Built-ins whose closed loop times the control cycle, and their window [s] (None:
 the `--seconds` window). Kneeling runs whole: lowering takes its first 6.5 s, and the
-fall, landing and hold that follow are the kneel controller's own work."""
+fall, landing and hold that follow are the kneel controller's own work. The stand-up
+runs to a second after its hand-over to balance."""
 CYCLE_TARGET_US = 200.0
 """Control cycle p99 target of issue 6 [us]."""
 QP_SCENARIOS = ("crawl_tunnel", "crawl_low")
@@ -154,6 +157,14 @@ def qp_solve() -> dict[str, Any]:
     return out
 
 
+def standup_qp(rounds: int) -> dict[str, Any]:
+    """The stand-up QP (30)-(31) of `stand_recovery`, solved every cycle of its second
+    stage: `StandupQp.solve` [us] and quadprog's call inside it [us], the rounds pooled."""
+    parts = [standup_round()[:2] for _ in range(rounds)]
+    return {"solve": percentiles(np.concatenate([p[0] for p in parts])),
+            "quadprog": percentiles(np.concatenate([p[1] for p in parts]))}
+
+
 def realtime_factors() -> dict[str, Any]:
     """Each built-in run whole through the runner (telemetry and metrics, no plots):
     simulated time over wall time [-]."""
@@ -224,6 +235,13 @@ def rows(r: dict[str, Any]) -> list[tuple[str, str, str, str]]:
                     f"p50 {q['p50'] / 1e3:.2f} ms, p99 {q['p99'] / 1e3:.2f} ms",
                     f"quadprog, {q['variables']} variables, {q['constraints']} constraints, "
                     f"{q['n']} solves; once per path at start, not in the cycle"))
+    sq = r["standup_qp_us"]
+    ok = "ok" if sq["solve"]["p99"] <= QP_TARGET_US else "OVER"
+    out.append(("QP solve", "stand-up (30)-(31), stand_recovery",
+                f"p50 {sq['solve']['p50']:.0f} us, p99 {sq['solve']['p99']:.0f} us",
+                f"{sq['solve']['n']} solves in the cycle, 9 variables; quadprog's call alone "
+                f"p50 {sq['quadprog']['p50']:.0f} us, p99 {sq['quadprog']['p99']:.0f} us; "
+                f"p99 <= {QP_TARGET_US:.0f} us: {ok}"))
     for name, s in r["realtime_factor"].items():
         out.append(("real-time factor", name, f"{s['realtime_factor']:.1f}x",
                     f"{s['sim_time_s']:.0f} s simulated in {s['wall_time_s']:.1f} s"
@@ -288,6 +306,7 @@ def main() -> None:
     r["control_cycle_us"] = control_cycles(args.seconds, args.rounds)
     r["gain_update_us"] = gain_update()
     r["qp_solve_us"] = qp_solve()
+    r["standup_qp_us"] = standup_qp(args.rounds)
     r["realtime_factor"] = realtime_factors()
     r["peak_rss_mib"] = _rss_mib(resource.RUSAGE_SELF)
     host["load_after"] = os.getloadavg()

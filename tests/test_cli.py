@@ -35,6 +35,11 @@ BAD = {
     "negative_friction.yaml": (VALID + "world: {ground: {friction: -0.1}}\n",
                                "world.ground.friction:"),
     "malformed.yaml": ("description: [unclosed\nduration_s: 1\n", "malformed YAML"),
+    "zero_handover.yaml": (VALID + "controllers: {standup: {handover: {com_x_m: 0}}}\n",
+                           "controllers.standup.handover.com_x_m:"),
+    "negative_handover_rate.yaml": (
+        VALID + "controllers: {standup: {handover: {pitch_rate_radps: -0.1}}}\n",
+        "controllers.standup.handover.pitch_rate_radps:"),
 }
 
 

@@ -48,15 +48,18 @@ def test_a_mode_is_one_controller_and_one_row(monkeypatch):
     assert not [e for e in loop.events if e.kind == "refused"]
 
 
-def test_without_its_row_a_request_is_refused_with_the_rows_reason():
+def test_a_request_the_row_does_not_take_is_refused_with_the_rows_reason(monkeypatch):
+    kneel = MODES[Mode.KNEEL]
+    monkeypatch.setitem(MODES, Mode.KNEEL, replace(
+        kneel, transitions={r: t for r, t in kneel.transitions.items() if r is not Request.STAND},
+        refusals={Request.STAND: "not today"}))
     scenario = Scenario.model_validate({
         "description": "no standing recovery", "duration_s": 0.3,
         "robot": {"initial": {"mode": "kneel"}},
         "operator": {"timeline": [{"t_s": 0.1, "request": "stand"}]}})
     loop, _ = closed_loop(scenario)
     refused = [e for e in loop.events if e.kind == "refused"]
-    assert [e.message for e in refused] == [
-        "'stand' refused in mode 'kneel': standing recovery is not implemented yet"]
+    assert [e.message for e in refused] == ["'stand' refused in mode 'kneel': not today"]
     assert loop.controller.mode is Mode.KNEEL
 
 
@@ -81,4 +84,8 @@ def test_every_row_is_consistent(mode: Mode):
     for transition in spec.transitions.values():
         assert transition.to in MODES
     assert spec.handover is None or spec.handover in MODES
+    assert spec.failover is None or spec.failover in MODES
+    for transition in spec.transitions.values():
+        if transition.then is not None:  # asked again where the first mode hands over
+            assert transition.then in MODES[MODES[transition.to].handover].transitions
     assert not set(spec.transitions) & set(spec.refusals)

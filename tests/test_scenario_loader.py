@@ -98,6 +98,7 @@ controllers:
     h_min_m: 0.34
     h_max_m: 0.73
     h_step_m: 0.0025
+    start_blend_s: 1
   lqr:
     theta: 100
     wheel_angle: 0.111111
@@ -124,6 +125,7 @@ controllers:
     still_s: 0.2
     fall_timeout_s: 3
     support_period: 5
+    posture_tolerance_rad: 0.05
   crawl:
     height_rate_mps: 0.05
     accel_mps2: 0.5
@@ -135,6 +137,59 @@ controllers:
     min_margin_m: 0.02
     min_clearance_m: 0.005
     margin_every: 50
+  standup:
+    lean:
+      wind_com_x_m: 0.185
+      wind_s: 1.5
+      settle_s: 0.2
+      lean_com_x_m: 0.1
+      lean_s: 0.55
+      com_gain_per_s: 5
+      hip_margin_rad: 0.0174533
+      wheel_kp_nmprad: 300
+      wheel_kd_nmsprad: 6
+      lift_clearance_m: 0.004
+      lift_load_fraction: 0.9
+      lift_cycles: 3
+      timeout_s: 1
+      support_period: 5
+    catch:
+      posture_s: 2
+      lqr_theta_rad: 0.05
+      lqr_travel_m: 0.3
+      lqr_theta_rate_radps: 0.5
+      travel_error_max_m: 0.05
+      lqr_travel_rate_mps: 0.2
+      lqr_wheel_torque_nm: 30
+      hip_bandwidth_radps: 20
+      hip_damping: 0.9
+      gain_points: 12
+      weight_rate: 0.001
+      weight_acceleration: 1
+      weight_torque: 0.001
+      rate_horizon_s: 0.1
+      range_horizon_s: 0.15
+      torque_fraction: 0.95
+      hip_rate_max_radps: 8
+      wheel_rate_max_radps: 30
+      slow_theta_rad: 0.03
+      stop_theta_rad: 0.08
+      observer_bandwidth_radps: 4
+      bias_limit_m: 0.02
+      heading_kp_nmprad: 20
+      heading_kd_nmsprad: 2
+      support_period: 5
+    handover:
+      com_x_m: 0.004
+      vx_mps: 0.02
+      pitch_rate_radps: 0.06
+      dwell_s: 0.1
+    target_height_m: 0.72
+    recontact_clearance_m: 0.002
+    recontact_grace_s: 0.05
+    fall_theta_rad: 0.6
+    qp_failures_max: 50
+    handover_timeout_s: 3
 expectations:
   - {metric: fell, equals: false}
   - {metric: v_rmse_mps, max: 0.05, name: "speed tracking"}
@@ -757,6 +812,14 @@ def test_doc_documents_every_key() -> None:
      "above balance.h_min_m (0.5), got 0.45"),
     ({"kneel": {"lower_com_height_m": 0.8}}, "controllers.kneel.lower_com_height_m: must be "
      "within the balanced stances"),
+    ({"standup": {"handover": {"com_x_m": 0.0}}}, "controllers.standup.handover.com_x_m: "),
+    ({"standup": {"handover": {"pitch_rate_radps": -0.1}}},
+     "controllers.standup.handover.pitch_rate_radps: "),
+    ({"standup": {"lean": {"wind_s": "slow"}}}, "controllers.standup.lean.wind_s: "),
+    ({"standup": {"catch": {"lqr_thetaa_rad": 0.1}}},
+     "controllers.standup.catch.lqr_thetaa_rad: unknown key (did you mean 'lqr_theta_rad'?)"),
+    ({"standup": {"target_height_m": 0.8}}, "controllers.standup.target_height_m: must be "
+     "within the balanced stances"),
 ])
 def test_controller_tuning_is_validated_like_every_key(tmp_path: Path, controllers: dict,
                                                        message: str) -> None:
@@ -770,20 +833,25 @@ def test_controller_tuning_reaches_the_controllers(tmp_path: Path) -> None:
     path = write(tmp_path, yaml.safe_dump({
         **MINIMAL, "robot": {"initial": {"mode": "balance", "pose": "stand"}},
         "controllers": {"balance": {"accel_max_mps2": 0.5}, "lqr": {"theta": 400.0},
-                        "kneel": {"fall_s": 0.7}}}))
+                        "kneel": {"fall_s": 0.7},
+                        "standup": {"handover": {"dwell_s": 0.2}, "lean": {"lean_s": 0.5}}}}))
     supervisor = prepare(load_scenario(str(path))).controller
     balance = supervisor.controller(Mode.BALANCE)
     assert balance.config.accel_max_mps2 == 0.5
     assert balance.config.h_max_m == 0.73  # unset: the default
     assert balance.schedule._Q_p[0, 0] == 400.0
     assert supervisor.controller(Mode.KNEEL).config.fall_s == 0.7
+    standup = supervisor.controller(Mode.STANDUP).config
+    assert standup.handover.dwell_s == 0.2 and standup.lean.lean_s == 0.5
+    assert standup.handover.com_x_m == 0.004 and standup.catch.posture_s == 2.0  # defaults
 
 
 def test_a_tuned_scenario_pickles_for_the_campaign_workers(tmp_path: Path) -> None:
     import pickle
 
     path = write(tmp_path, yaml.safe_dump({**MINIMAL, "controllers": {"crawl": {
-        "accel_mps2": 0.3}}}))
+        "accel_mps2": 0.3}, "standup": {"handover": {"vx_mps": 0.01}}}}))
     scenario = load_scenario(str(path))
     again = pickle.loads(pickle.dumps(scenario))
     assert again == scenario and again.controllers.crawl.accel_mps2 == 0.3
+    assert again.controllers.standup.handover.vx_mps == 0.01

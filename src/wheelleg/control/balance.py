@@ -26,6 +26,7 @@ from wheelleg.control.estimator import IDX, Estimator
 from wheelleg.control.events import Event, EventList, EventSink
 from wheelleg.control.joint_hold import joint_gains
 from wheelleg.control.lqr import DEFAULT_WEIGHTS, GainSchedule, LqrWeights
+from wheelleg.control.motion_library import min_jerk
 from wheelleg.control.posture import balanced_stance
 from wheelleg.control.types import Command, Observation, OperatorCommand
 from wheelleg.robot.dynamics import Dynamics
@@ -65,6 +66,10 @@ class BalanceConfig:
     """Highest balanced CoM height offered [m] (knees just bent)."""
     h_step_m: float = 0.0025
     """Spacing of the precomputed stance table [m]."""
+    start_blend_s: float = 1.0
+    """Taking over a posture that is not a balanced stance (after standing up, say), the
+    joints' offset from the stance fades out over this long [s], along a minimum-jerk
+    law: stepping to the stance at once would jerk the body."""
 
 
 _STANCES: dict[tuple, np.ndarray] = {}
@@ -184,12 +189,22 @@ class BalanceController:
         self._feet = [f"{s}_wheel" for s in self.params.sides]
         self.events = EventList() if events is None else events
         self.command = Command(kp=self.kp.copy(), kd=self.kd.copy())
-        self.started = False
+        self._body = np.array([i for i in range(len(self.kp)) if i not in WHEELS])
+        self._offset = np.zeros(len(self._body))
+        self._t_start = self._t_last = -np.inf
+        self._handed_height: float | None = None
+        self._keep_asked = False
 
     # -- references -----------------------------------------------------------------
 
+    def rise_to(self, h_m: float) -> None:
+        """From the next start on, rise to the CoM height `h_m` [m] (a mode handing over
+        with the height asked of it: standing up) until the operator asks for another."""
+        self._handed_height = h_m
+
     def start(self, observation: Observation) -> None:
-        """Take over from the current state: references where the robot is now."""
+        """Take over from the current state: references where the robot is now, the
+        joints' offset from the balanced stance of the CoM height now fading out."""
         x = self.estimator.update(observation)
         self.phi_ref = np.array([x[IDX["phi_left_rad"]], x[IDX["phi_right_rad"]]])
         self.reference.reset(x[IDX["v_mps"]])
@@ -198,12 +213,19 @@ class BalanceController:
         self.h_ref = float(np.clip(h, self.config.h_min_m, self.config.h_max_m))
         self.h_target = self.h_ref
         self._h_asked: float | None = None
+        if self._handed_height is not None:
+            self.h_target = self._handed_height
+            self._handed_height = None
+            self._keep_asked = True
         self._cycle = 0
         self._pendulum = self.estimator.dyn.pendulum()
         self._schedule()
         self._support()
         self._error = np.zeros(6)
-        self.started = True
+        q, dq = np.zeros(len(self.kp)), np.zeros(len(self.kp))
+        self.stances.write(self.h_ref, 0.0, q, dq)
+        self._offset = observation.q[self._body] - q[self._body]
+        self._t_start = self._t_last = observation.time_s
 
     def _set_height(self, t: float, h: float) -> None:
         c = self.config
@@ -228,10 +250,14 @@ class BalanceController:
     # -- the loop -------------------------------------------------------------------
 
     def step(self, observation: Observation, command: OperatorCommand) -> Command:
-        if not self.started:
-            self.start(observation)
         c, dt = self.config, self.dt
+        # A controller that did not run last cycle takes over from the state now.
+        if observation.time_s - self._t_last > 1.5 * dt:
+            self.start(observation)
+        self._t_last = observation.time_s
         x = self.estimator.update(observation)
+        if self._keep_asked:  # the height handed over stands until the operator's changes
+            self._h_asked, self._keep_asked = command.com_height_m, False
         if command.com_height_m is not None and command.com_height_m != self._h_asked:
             self._h_asked = command.com_height_m
             self._set_height(observation.time_s, command.com_height_m)
@@ -271,6 +297,11 @@ class BalanceController:
         h_prev = self.h_ref
         self.h_ref = _toward(self.h_ref, self.h_target, c.height_rate_mps * dt)
         self.stances.write(self.h_ref, (self.h_ref - h_prev) / dt, cmd.q_ref, cmd.dq_ref)
+        if observation.time_s - self._t_start < c.start_blend_s:
+            T = c.start_blend_s
+            fade, dfade, _ = min_jerk((observation.time_s - self._t_start) / T)
+            cmd.q_ref[self._body] += (1.0 - fade) * self._offset
+            cmd.dq_ref[self._body] -= (dfade / T) * self._offset
         return cmd
 
     def falling(self) -> bool:

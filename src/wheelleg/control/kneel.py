@@ -38,7 +38,7 @@ from wheelleg.control.estimator import IDX, Estimator
 from wheelleg.control.events import Event, EventList, EventSink
 from wheelleg.control.joint_hold import joint_gains
 from wheelleg.control.motion_library import min_jerk
-from wheelleg.control.posture import support_feet
+from wheelleg.control.posture import knee_clearance, support_feet
 from wheelleg.control.types import Command, Observation, OperatorCommand
 from wheelleg.models.kneel import kneel_target
 from wheelleg.robot.joints import INDEX, N_ACTUATED, WHEELS
@@ -98,6 +98,9 @@ class KneelConfig:
     tipping backward is caught at once, by the tilt."""
     support_period: int = 5
     """Control cycles between two updates of the static feed-forward."""
+    posture_tolerance_rad: float = 0.05
+    """Started with the knees down, a posture whose joints are all this close to the
+    kneeling posture's is held as it is [rad]; a farther one moves into it."""
 
 
 class KneelController:
@@ -131,9 +134,6 @@ class KneelController:
         self._legs = [INDEX[f"{s}_{j}"] for s in params.sides for j in ("hip_pitch", "knee")]
         self._on_wheels = support_feet("stand", params)
         self._kneeling = support_feet("kneel", params)
-        g = params.geometry
-        # Knee axis height in Sigma_w plus this is the pads' height above the ground.
-        self._pad_offset = g.wheel_radius - g.knee_pad_radius
         self.events = EventList() if events is None else events
         self.phase = PHASES[0]
         self.done = False
@@ -148,12 +148,9 @@ class KneelController:
     # -- state ----------------------------------------------------------------------
 
     def knee_clearance(self) -> float:
-        """Estimated height of the lower knee pad above the ground [m]: the knee axes in
-        Sigma_w from the IMU attitude and the joint angles (call after the estimator's
-        `update`), the wheels on flat ground."""
-        dyn = self.estimator.dyn
-        z = min(dyn.frame_position(f"{s}_calf")[2] for s in self.params.sides)
-        return float(z + self._pad_offset)
+        """Estimated height of the lower knee pad above the ground [m] (call after the
+        estimator's `update`): `posture.knee_clearance`."""
+        return knee_clearance(self.estimator.dyn)
 
     @property
     def needs_imu(self) -> bool:
@@ -177,7 +174,9 @@ class KneelController:
     # -- the loop -------------------------------------------------------------------
 
     def start(self, observation: Observation) -> None:
-        """Take over from balance, or hold on if the knees are already down."""
+        """Take over from balance, or hold on if the knees are already down: in the
+        kneeling posture, or, from another posture (a stand-up that came back down),
+        moving into it along the landing's joint path and gains."""
         self.estimator.update(observation)
         self.done = False
         self._still_since = None
@@ -185,8 +184,16 @@ class KneelController:
         self.impact_com_velocity_mps = None
         t = observation.time_s
         if self.knee_clearance() < self.config.kneeling_clearance_m:
-            self._hold(observation, self.q_kneel)
-            self._enter(t, "kneeling", "already kneeling, holding the posture")
+            body = self._body
+            away = np.abs(observation.q[body] - self.q_kneel[body]).max()
+            if away <= self.config.posture_tolerance_rad:
+                self._hold(observation, self.q_kneel)
+                self._enter(t, "kneeling", "already kneeling, holding the posture")
+            else:
+                self._hold(observation, observation.q)
+                self._t_fall = t
+                self._enter(t, "land", f"knees down {np.degrees(away):.0f} deg from the "
+                            "kneeling posture, moving into it")
         else:
             self._enter(t, "lower", f"lowering the CoM to {self.config.lower_com_height_m} m")
 

@@ -15,7 +15,13 @@ A row (`ModeSpec`) names the mode and says
   judgement of their own (a controller with `falling()` judges its own), and
   `fall`: how a fall reads in the log;
 - `start_poses`: the poses a run may start in this mode from (the scenario schema's
-  `robot.initial.mode` and `pose` are read from here); none: no run starts in it.
+  `robot.initial.mode` and `pose` are read from here); none: no run starts in it;
+- `failover`: the mode it returns to when its controller reports a `failure` (a
+  stand-up that did not make it kneels again), the reason logged as a warning.
+
+A transition may lead through other modes (`Transition.then`: `stand` from crawling
+kneels by the motion library first, then asks for `stand` again once kneeling is done);
+the controller of the mode a request finally leads to may refuse it (`accept`).
 
 How to add a mode: docs/modes.md.
 """
@@ -37,6 +43,7 @@ from wheelleg.control.lqr import LqrWeights
 from wheelleg.control.motion_library import MotionConfig, MotionPlayer, motion
 from wheelleg.control.path_follower import CrawlPath
 from wheelleg.control.posture import support_feet
+from wheelleg.control.standup import StandupConfig, StandupController
 from wheelleg.control.types import Controller, Mode, Request
 from wheelleg.models.crawl_kinematics import CRAWL_TORSO_PITCH_RAD
 from wheelleg.robot.dynamics import Dynamics
@@ -58,6 +65,8 @@ class ControllerConfigs:
     """Crawling."""
     motion: MotionConfig = field(default_factory=MotionConfig)
     """The motion library (crawl to kneel and back)."""
+    standup: StandupConfig = field(default_factory=StandupConfig)
+    """Standing recovery from kneeling."""
 
 
 @dataclass
@@ -101,6 +110,9 @@ class Transition:
     until_done: str | None = None
     """Refusal reason while the current mode's controller is not `done` yet; None: the
     request is accepted at any time."""
+    then: Request | None = None
+    """The request asked again once `to` has handed over and that mode's controller is
+    `done`; None: the request ends at `to`."""
 
 
 @dataclass(frozen=True)
@@ -123,19 +135,30 @@ class ModeSpec:
     """How the log names a fall; None: '<mode> failed'."""
     start_poses: tuple[str, ...] = ()
     """Poses a run may start in this mode from; (): no run starts in it."""
+    failover: Mode | None = None
+    """The mode it returns to when its controller reports a `failure`; None: it has none."""
 
 
-STANDING_RECOVERY = "standing recovery is not implemented yet"
 ANY_POSE = ("stand", "squat", "crawl", "kneel")
 """Every pose a robot can be placed in (the scenario schema's `Pose`)."""
+NOTHING_TO_STAND_FROM = {Request.STAND: "nothing to stand from (stand needs kneeling or crawling)"}
+"""Why the modes that are no posture of their own refuse `stand`."""
+
+
+def _mid_motion(mode: Mode) -> dict[Request, str]:
+    """A motion under way refuses every request but `safe` (accepted in every mode)."""
+    return {r: f"mid-motion: {mode.value} is under way" for r in Request if r is not Request.SAFE}
+
 
 MODES: dict[Mode, ModeSpec] = {
-    Mode.PASSIVE: ModeSpec(build=lambda c: Passive(), start_poses=ANY_POSE),
+    Mode.PASSIVE: ModeSpec(build=lambda c: Passive(), refusals=NOTHING_TO_STAND_FROM,
+                           start_poses=ANY_POSE),
     Mode.HOLD: ModeSpec(
         build=lambda c: JointHold(c.q_initial, c.params,
                                   support=(support_feet(c.pose, c.params), c.torso_pitch_rad),
                                   dynamics=c.dynamics),
-        attitude=lambda c: c.torso_pitch_rad, start_poses=ANY_POSE),
+        refusals=NOTHING_TO_STAND_FROM, attitude=lambda c: c.torso_pitch_rad,
+        start_poses=ANY_POSE),
     Mode.BALANCE: ModeSpec(
         build=lambda c: BalanceController(c.estimator, c.configs.balance, events=c.events,
                                           weights=c.configs.lqr),
@@ -144,25 +167,30 @@ MODES: dict[Mode, ModeSpec] = {
         needs_imu=True, fall="fall detected", start_poses=("stand", "squat")),
     Mode.CRAWL: ModeSpec(
         build=lambda c: CrawlController(c.params, None, c.crawl_path, c.events, c.configs.crawl),
-        transitions={r: Transition(Mode.CRAWL_TO_KNEEL)
-                     for r in (Request.CRAWL_TO_KNEEL, Request.KNEEL)},
-        refusals={Request.STAND: STANDING_RECOVERY},
+        transitions={**{r: Transition(Mode.CRAWL_TO_KNEEL)
+                        for r in (Request.CRAWL_TO_KNEEL, Request.KNEEL)},
+                     Request.STAND: Transition(Mode.CRAWL_TO_KNEEL, then=Request.STAND)},
         attitude=lambda c: CRAWL_TORSO_PITCH_RAD, start_poses=("crawl",)),
     Mode.KNEEL: ModeSpec(
         build=lambda c: KneelController(c.estimator, c.controller(Mode.BALANCE),
                                         c.configs.kneel, events=c.events),
-        transitions={r: Transition(Mode.KNEEL_TO_CRAWL, until_done="still kneeling down")
-                     for r in (Request.KNEEL_TO_CRAWL, Request.CRAWL)},
-        refusals={Request.STAND: STANDING_RECOVERY}, needs_imu=True, start_poses=("kneel",)),
+        transitions={**{r: Transition(Mode.KNEEL_TO_CRAWL, until_done="still kneeling down")
+                        for r in (Request.KNEEL_TO_CRAWL, Request.CRAWL)},
+                     Request.STAND: Transition(Mode.STANDUP, until_done="still kneeling down")},
+        needs_imu=True, start_poses=("kneel",)),
     Mode.CRAWL_TO_KNEEL: ModeSpec(
         build=lambda c: MotionPlayer(motion("crawl_to_kneel", c.params, c.configs.motion),
                                      c.estimator, c.events, c.configs.motion),
-        handover=Mode.KNEEL),
+        refusals=_mid_motion(Mode.CRAWL_TO_KNEEL), handover=Mode.KNEEL),
     Mode.KNEEL_TO_CRAWL: ModeSpec(
         build=lambda c: MotionPlayer(motion("kneel_to_crawl", c.params, c.configs.motion),
                                      c.estimator, c.events, c.configs.motion),
-        handover=Mode.CRAWL),
-    Mode.SAFE: ModeSpec(build=lambda c: SafeDamping(c.params)),
+        refusals=_mid_motion(Mode.KNEEL_TO_CRAWL), handover=Mode.CRAWL),
+    Mode.STANDUP: ModeSpec(
+        build=lambda c: StandupController(c.estimator, c.controller(Mode.BALANCE),
+                                          c.configs.standup, events=c.events),
+        refusals=_mid_motion(Mode.STANDUP), handover=Mode.BALANCE, needs_imu=True,
+        fall="fall detected", failover=Mode.KNEEL),
+    Mode.SAFE: ModeSpec(build=lambda c: SafeDamping(c.params), refusals=NOTHING_TO_STAND_FROM),
 }
-"""The modes the supervisor runs, by name. Standing recovery (`standup`) has no row yet:
-`stand` is refused (`STANDING_RECOVERY`)."""
+"""The modes the supervisor runs, by name."""

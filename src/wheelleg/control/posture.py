@@ -30,6 +30,16 @@ def tilt_rad(imu_quat: np.ndarray, pitch_rad: float) -> float:
     return acos(min(max(up, -1.0), 1.0))
 
 
+def knee_clearance(dyn: Dynamics) -> float:
+    """Estimated height of the lower knee pad above the ground [m]: the knee axes in
+    Sigma_w from the attitude and joint angles `dyn` was last updated with, the drive
+    wheels on flat ground (Sigma_w's origin is R_w above it, a pad's lowest point its
+    radius below the knee axis)."""
+    g = dyn.params.geometry
+    z = min(dyn.frame_position(f"{s}_calf")[2] for s in dyn.params.sides)
+    return float(z + g.wheel_radius - g.knee_pad_radius)
+
+
 def arm_posture(q: np.ndarray, params: RobotParams) -> None:
     """Write the balancing arm posture of the parameter file into `q`."""
     for side in params.sides:

@@ -5,6 +5,10 @@ refuses those that cannot be done from the current mode (with a logged reason, t
 robot left as it is), and falls back to the safe mode when a mode fails. What each
 mode is (its controller, requests, transitions, hand-over, IMU, fall watch) is the
 table of modes, `control/modes.py`; this file only reads it.
+
+A request that leads through other modes (`stand` from crawling: kneel first) is kept
+pending until the mode it led to has handed over and is done, and then asked again; a
+new request, or a fault, drops it.
 """
 
 from __future__ import annotations
@@ -15,7 +19,7 @@ import numpy as np
 
 from wheelleg.control.estimator import Estimator
 from wheelleg.control.events import Event, EventList, EventSink
-from wheelleg.control.modes import MODES, ControllerConfigs, ModeContext
+from wheelleg.control.modes import MODES, ControllerConfigs, ModeContext, Transition
 from wheelleg.control.path_follower import CrawlPath
 from wheelleg.control.posture import tilt_rad
 from wheelleg.control.types import Command, Controller, Mode, Observation, OperatorCommand, Request
@@ -62,6 +66,9 @@ class Supervisor:
         self._fresh = True
         self.estimate = self.estimator.x
         self._imu_warned = False
+        self._pending: tuple[Request, OperatorCommand] | None = None
+        """A request asked again once the modes it leads through are done, and its
+        command."""
 
     def controller(self, mode: Mode) -> Controller:
         """The controller of `mode` (built now if it was not yet)."""
@@ -70,6 +77,8 @@ class Supervisor:
     def _switch(self, t: float, mode: Mode, why: str, kind: str = "mode") -> None:
         self.events.emit(Event(t, kind, f"{self.mode.value} -> {mode.value}: {why}",
                                {"from": self.mode.value, "to": mode.value}))
+        if kind == "fault" or mode is Mode.SAFE:
+            self._pending = None
         self.mode = mode
         self._spec = MODES[mode]
         self._current = self.modes.controller(mode)
@@ -79,7 +88,16 @@ class Supervisor:
         self.events.emit(Event(t, "refused", f"{request.value!r} refused{message}",
                                {"request": request.value, "mode": self.mode.value}))
 
-    def _request(self, t: float, request: Request) -> None:
+    def _goal(self, transition: Transition) -> Mode:
+        """The mode a request finally leads to (through a `then`, if it has one)."""
+        if transition.then is None:
+            return transition.to
+        spec = MODES[transition.to]
+        via = spec.handover or transition.to
+        return MODES[via].transitions[transition.then].to
+
+    def _request(self, t: float, request: Request, command: OperatorCommand) -> None:
+        self._pending = None
         if request is Request.SAFE:
             self._switch(t, Mode.SAFE, "operator requested safe")
             return
@@ -92,7 +110,17 @@ class Supervisor:
         if transition.until_done is not None and not self._current.done:
             self._refuse(t, request, f": {transition.until_done}")
             return
-        self._switch(t, transition.to, f"operator requested {request.value}")
+        # The mode the request leads to may refuse it (its command out of reach, the
+        # robot not ready), once it is there for a request that goes through others.
+        accept = getattr(self.modes.controller(self._goal(transition)), "accept", None)
+        why = None if accept is None else accept(command, ready=transition.then is None)
+        if why is not None:
+            self._refuse(t, request, f" in mode {self.mode.value!r}: {why}")
+            return
+        first = f" ({transition.to.value} first)" if transition.then is not None else ""
+        self._switch(t, transition.to, f"operator requested {request.value}{first}")
+        if transition.then is not None:
+            self._pending = (transition.then, command)
 
     def _imu_silent(self, t: float, age_s: float) -> None:
         if self.mode in (Mode.PASSIVE, Mode.SAFE):
@@ -105,17 +133,30 @@ class Supervisor:
                                    f"{self.mode.value} goes on, statically stable",
                                    {"mode": self.mode.value}))
 
+    def _hand_over(self, t: float) -> None:
+        """The switches a mode makes by itself: done (to its hand-over), failed (to its
+        fail-over), or done with a request pending (asked again)."""
+        spec, controller = self._spec, self._current
+        failure = getattr(controller, "failure", None)
+        if spec.handover is not None and controller.done:
+            self._switch(t, spec.handover, f"{self.mode.value} done")
+        elif spec.failover is not None and failure is not None:
+            self._switch(t, spec.failover, f"{self.mode.value} failed: {failure}", "warning")
+        elif self._pending is not None and controller.done:
+            request, command = self._pending
+            self._request(t, request, command)
+
     def step(self, observation: Observation, command: OperatorCommand) -> Command:
         t = observation.time_s
         if command.request is not None:
-            self._request(t, command.request)
+            self._request(t, command.request, command)
         if observation.imu_age_s > IMU_TIMEOUT_S:
             self._imu_silent(t, observation.imu_age_s)
         elif observation.imu_age_s == 0.0:
             self._imu_warned = False
         self.estimator.update(observation)
-        if self._spec.handover is not None and self._current.done:
-            self._switch(t, self._spec.handover, f"{self.mode.value} done")
+        if not self._fresh:  # a mode just entered: its `done` or `failure` is the last time's
+            self._hand_over(t)
         # A mode controller that can tell it has failed (balance, kneeling) says so;
         # the others are watched for tipping over from their attitude.
         spec, controller = self._spec, self._current

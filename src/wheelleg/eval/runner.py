@@ -26,6 +26,7 @@ from wheelleg.eval.balance_metrics import (
 )
 from wheelleg.eval.kneel_metrics import kneel_metrics, motion_metrics
 from wheelleg.eval.metrics import generic_metrics, support_margins
+from wheelleg.eval.standup_metrics import liftoff_times, standup_metrics
 from wheelleg.eval.telemetry import TelemetryWriter, read_telemetry
 from wheelleg.eval.tunnel_metrics import tunnel_metrics
 from wheelleg.loop import Progress, Realtime, RunLoop, stop_on_signals
@@ -38,8 +39,11 @@ from wheelleg.scenarios.schema import Scenario
 from wheelleg.sim.simulation import Simulation
 from wheelleg.sim.truth import true_params
 from wheelleg.viz.plots import plot_run, plot_support_margin
+from wheelleg.viz.standup_plots import plot_standup
 from wheelleg.viz.video import VideoOptions, VideoRecorder
 
+MOTION_REQUESTS = {"crawl_to_kneel", "kneel_to_crawl", "stand"}
+"""Requests that may play the motion library (`stand` from crawling kneels first)."""
 ARTIFACTS = ("metrics.json", "telemetry.parquet", "events.jsonl", "plots", "video.mp4",
              "telemetry.rrd", "telemetry.mcap")
 """What a run (or `wheelleg export` from it) writes into its folder."""
@@ -132,14 +136,18 @@ def run_scenario(scenario: Scenario, out_dir: Path, seed: int | None = None,
 
 def write_plots(tel: dict[str, np.ndarray], out: Path, scenario: Scenario) -> None:
     """The run's figures, with what only evaluation knows: the true robot's kneeling
-    stable region, and the support margin over the contacts of the motion library."""
+    stable region, the support margin over the contacts of the motion library, and the
+    stand-up's (Figure 18) with the lift-offs the controller logged."""
     requests = {e.request for e in scenario.operator.timeline}
     region = stable_region(true_params(scenario)) if "kneel" in requests else None
     plot_run(tel, out, scenario, region)
-    if requests & {"crawl_to_kneel", "kneel_to_crawl"}:
+    if requests & MOTION_REQUESTS:
         every = 10
         plot_support_margin(tel["time_s"][::every], support_margins(tel, every),
                             out / "support_margin.png", scenario.name)
+    events = out.parent / "events.jsonl"
+    if "stand" in requests and events.exists():
+        plot_standup(tel, liftoff_times(events), out, f"{scenario.name}: {scenario.description}")
 
 
 def scenario_metrics(tel: dict[str, np.ndarray], scenario: Scenario) -> dict[str, Any]:
@@ -159,7 +167,7 @@ def scenario_metrics(tel: dict[str, np.ndarray], scenario: Scenario) -> dict[str
     requests = {e.request for e in entries}
     if "kneel" in requests:
         out.update(kneel_metrics(tel, scenario))
-    if requests & {"crawl_to_kneel", "kneel_to_crawl"}:
+    if requests & MOTION_REQUESTS:
         out.update(motion_metrics(tel, scenario))
     return out
 
@@ -211,6 +219,8 @@ def _simulate(scenario: Scenario, out_dir: Path, seed: int, events: EventLog,
     tel = read_telemetry(out_dir / "telemetry.parquet")
     out = generic_metrics(tel, placed_kneeling=scenario.robot.initial.pose == "kneel")
     out.update(scenario_metrics(tel, scenario))
+    if any(e.request == "stand" for e in scenario.operator.timeline):
+        out.update(standup_metrics(tel, scenario, out_dir / "events.jsonl"))
     cycles_us = loop.cycle_ns / 1e3
     out.update({
         "completed": done == n_steps,

@@ -5,7 +5,9 @@ itself, so there is one source for the names, the defaults and the documentation
 Every key is optional (unset keeps the dataclass's default) and validated like every
 other key: unknown keys with a did-you-mean, numbers only, whole numbers where the
 field is an `int` (at least 1: they count cycles), every float finite and positive,
-angles (`_rad`) at most pi. The cross-field checks are the scenario schema's.
+angles (`_rad`) at most pi. A field that is a config dataclass itself (a controller's
+stage, say) is a nested mapping of its own. The cross-field checks are the scenario
+schema's.
 """
 
 from __future__ import annotations
@@ -13,6 +15,7 @@ from __future__ import annotations
 import ast
 import dataclasses
 import inspect
+import sys
 import textwrap
 from functools import cache
 from itertools import pairwise
@@ -48,13 +51,18 @@ def tunable_fields(cls: type) -> list[dataclasses.Field]:
 
 def keys_model(cls: type, base: type[BaseModel], module: str) -> type[BaseModel]:
     """A pydantic model (on `base`) of the tunable fields of dataclass `cls`, named
-    `<cls>Keys` in `module` (which must hold it under that name: a scenario is pickled
-    for the campaign workers)."""
+    `<cls>Keys` and set as a global of `module` (found there by name: a scenario is
+    pickled for the campaign workers), with a nested model for each field that is a
+    dataclass."""
     hints = get_type_hints(cls)
     docs = field_docs(cls)
     spec: dict[str, Any] = {}
     for f in tunable_fields(cls):
         kind = hints[f.name]
+        if dataclasses.is_dataclass(kind):
+            sub = keys_model(kind, base, module)
+            spec[f.name] = (sub, Field(default_factory=sub, description=docs[f.name]))
+            continue
         if kind is int:
             bound = Field(ge=1)
         elif kind is float:
@@ -62,13 +70,27 @@ def keys_model(cls: type, base: type[BaseModel], module: str) -> type[BaseModel]
         else:
             raise TypeError(f"{cls.__name__}.{f.name}: only int and float fields are tunable")
         spec[f.name] = (Annotated[kind, bound] | None, Field(None, description=docs[f.name]))
-    return create_model(f"{cls.__name__}Keys", __base__=base, __doc__=cls.__doc__,
-                        __module__=module, **spec)
+    model = create_model(f"{cls.__name__}Keys", __base__=base, __doc__=cls.__doc__,
+                         __module__=module, **spec)
+    setattr(sys.modules[module], model.__name__, model)
+    return model
+
+
+def config(cls: type, keys: BaseModel) -> Any:
+    """The config object `cls` of its validated keys: the defaults with the keys set."""
+    hints = get_type_hints(cls)
+    values = {}
+    for f in tunable_fields(cls):
+        value = getattr(keys, f.name)
+        if isinstance(value, BaseModel):
+            values[f.name] = config(hints[f.name], value)
+        elif value is not None:
+            values[f.name] = value
+    return dataclasses.replace(cls(), **values)
 
 
 def configs(keys: BaseModel) -> ControllerConfigs:
     """The config objects of a validated `controllers:` mapping: the defaults with the
     keys it sets."""
-    return ControllerConfigs(**{
-        name: dataclasses.replace(cls(), **getattr(keys, name).model_dump(exclude_none=True))
-        for name, cls in CONFIGS.items()})
+    return ControllerConfigs(**{name: config(cls, getattr(keys, name))
+                                for name, cls in CONFIGS.items()})

@@ -603,7 +603,7 @@ class Expectation(StrictModel):
 
 def _consistent(self: BaseModel) -> BaseModel:
     """Cross-field checks of the tuning: the balanced stance range, and the kneel's
-    lowering height within it."""
+    lowering height and the stand-up's target height within it."""
     c = configs(self)
     b = c.balance
     if b.h_max_m <= b.h_min_m:
@@ -616,12 +616,15 @@ def _consistent(self: BaseModel) -> BaseModel:
         raise KeyPathError(("kneel", "lower_com_height_m"),
                            f"must be within the balanced stances, balance.h_min_m to h_max_m "
                            f"({b.h_min_m:g}-{b.h_max_m:g} m)")
+    if not b.h_min_m <= c.standup.target_height_m <= b.h_max_m:
+        raise KeyPathError(("standup", "target_height_m"),
+                           f"must be within the balanced stances, balance.h_min_m to h_max_m "
+                           f"({b.h_min_m:g}-{b.h_max_m:g} m)")
     return self
 
 
 def _section(name: str) -> tuple[type[BaseModel], Any]:
     model = keys_model(CONFIGS[name], StrictModel, __name__)
-    globals()[model.__name__] = model  # found by name, so that a scenario pickles
     return model, Field(default_factory=model, description=CONFIGS[name].__doc__)
 
 
