@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from wheelleg.eval.runner import run_scenario
 from wheelleg.eval.telemetry import read_telemetry
@@ -36,10 +37,18 @@ def test_crawl_rest_stays_put_on_its_four_wheels(tmp_path):
     assert tel["contacts_knee"].max() == 0
 
 
-def test_mission_chains_balance_kneel_and_crawl_through_the_passage(tmp_path):
+def test_mission_goes_round_the_mode_cycle_through_the_passage(tmp_path):
     result = run_scenario(load_scenario("mission"), tmp_path, plots=False)
     m = result.metrics
     assert m["completed"] and m["success"], [e for e in m["expectations"] if not e["ok"]]
-    assert [x["mode"] for x in m["modes"]] == ["balance", "kneel", "kneel_to_crawl", "crawl"]
+    assert [x["mode"] for x in m["modes"]] == ["balance", "kneel", "kneel_to_crawl", "crawl",
+                                               "crawl_to_kneel", "kneel", "standup", "balance"]
     assert m["passed"] and m["tunnel_contacts"] == 0 and m["body_contacts"] == 0
     assert 0.0 < m["min_clearance_m"] < 0.1  # under a ceiling only 4 cm above its back
+    tel = read_telemetry(tmp_path / "telemetry.parquet")
+    # It came out of the curve heading 30 deg left, and drove away from the exit balanced
+    # at full height.
+    end = tel["time_s"] > tel["time_s"][-1] - 0.5
+    assert np.degrees(tel["yaw_w_rad"][end].mean()) == pytest.approx(30.0, abs=3.0)
+    assert tel["com_z_m"][end].mean() == pytest.approx(0.72, abs=0.005)
+    assert abs(m["handoff_com_x_m"]) <= 0.005 and m["knee_recontacts"] == 0

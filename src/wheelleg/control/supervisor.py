@@ -17,6 +17,7 @@ from math import degrees
 
 import numpy as np
 
+from wheelleg.control.dead_reckoning import AxleOdometry
 from wheelleg.control.estimator import Estimator
 from wheelleg.control.events import Event, EventList, EventSink
 from wheelleg.control.modes import MODES, ControllerConfigs, ModeContext, Transition
@@ -57,9 +58,11 @@ class Supervisor:
         self.events = EventList() if events is None else events
         self.dynamics = Dynamics(params)
         self.estimator = Estimator(self.dynamics)
+        self.dead_reckoning = None if crawl_path is None else AxleOdometry(self.estimator,
+                                                                            crawl_path.start)
         self.modes = ModeContext(params, self.dynamics, self.estimator, self.events,
                                  configs or ControllerConfigs(), np.asarray(q_initial), pose,
-                                 torso_pitch_rad, crawl_path)
+                                 torso_pitch_rad, crawl_path, self.dead_reckoning)
         self.mode = initial_mode
         self._spec = MODES[initial_mode]
         self._current = self.modes.controller(initial_mode)  # ready before the first cycle
@@ -155,6 +158,8 @@ class Supervisor:
         elif observation.imu_age_s == 0.0:
             self._imu_warned = False
         self.estimator.update(observation)
+        if self.dead_reckoning is not None:
+            self.dead_reckoning.update(t)
         if not self._fresh:  # a mode just entered: its `done` or `failure` is the last time's
             self._hand_over(t)
         # A mode controller that can tell it has failed (balance, kneeling) says so;
