@@ -12,7 +12,7 @@ import pytest
 
 from closed_loop import closed_loop
 from wheelleg.control.crawl import CrawlConfig, CrawlController
-from wheelleg.control.posture import pitch_quat, support_feet
+from wheelleg.control.posture import support_feet
 from wheelleg.control.types import Mode, Observation, OperatorCommand
 from wheelleg.loop import RunLoop
 from wheelleg.models.crawl_kinematics import (
@@ -26,6 +26,7 @@ from wheelleg.models.crawl_kinematics import (
 from wheelleg.robot.dynamics import Dynamics
 from wheelleg.robot.joints import INDEX, WHEELS
 from wheelleg.robot.params import DEFAULT
+from wheelleg.robot.rotations import pitch_quat
 from wheelleg.scenarios.schema import Scenario
 from wheelleg.sim.simulation import BODY, TUNNEL
 

@@ -26,6 +26,7 @@ from wheelleg.models.crawl_kinematics import CRAWL_TORSO_PITCH_RAD
 from wheelleg.robot.joints import ACTUATED, INDEX, N_ACTUATED
 from wheelleg.scenarios import ScenarioError, load_scenario
 from wheelleg.scenarios.schema import Scenario
+from wheelleg.sim.sensing import RAW
 from wheelleg.sim.simulation import Simulation
 
 KNEE = INDEX["left_knee"]
@@ -127,7 +128,7 @@ def test_held_imu_repeats_the_last_reading_for_exactly_the_window(kind: str) -> 
     def record(loop: RunLoop) -> None:
         obs, sd = loop.observation, sim.data.sensordata
         seen.append(np.concatenate((obs.imu_quat, obs.imu_gyro_radps, obs.imu_accel_mps2)))
-        truth.append(np.concatenate((sd[sim._quat], sd[sim._gyro], sd[sim._acc])))
+        truth.append(sd[RAW["imu_quat"].start:RAW["imu_accel"].stop].copy())
         age.append(obs.imu_age_s)
 
     open_loop(sim, 200, after_command=(record,))

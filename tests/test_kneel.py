@@ -12,13 +12,14 @@ from closed_loop import closed_loop
 from wheelleg.control.balance import BalanceConfig, BalanceController
 from wheelleg.control.estimator import Estimator
 from wheelleg.control.kneel import PHASES, KneelConfig, KneelController
-from wheelleg.control.posture import initial_posture, pitch_quat
+from wheelleg.control.posture import initial_posture
 from wheelleg.control.types import Mode, Observation, OperatorCommand
 from wheelleg.eval.kneel_metrics import kneel_metrics
 from wheelleg.models.kneel import kneel_target, stable_region
 from wheelleg.robot.dynamics import Dynamics
 from wheelleg.robot.joints import N_ACTUATED
 from wheelleg.robot.params import DEFAULT
+from wheelleg.robot.rotations import pitch_quat
 from wheelleg.scenarios.schema import Scenario
 from wheelleg.sim.simulation import Simulation
 from wheelleg.viz.plots import plot_com

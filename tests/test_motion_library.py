@@ -33,9 +33,10 @@ from wheelleg.eval.runner import run_scenario
 from wheelleg.models.crawl_kinematics import crawl_posture
 from wheelleg.models.kneel import kneel_target, stable_region
 from wheelleg.models.reachability import Unreachable
-from wheelleg.models.three_link import axis_rotation, body_poses, lowest_points
+from wheelleg.models.three_link import body_poses, lowest_points
 from wheelleg.robot.joints import ACTUATED, INDEX, WHEELS
 from wheelleg.robot.params import DEFAULT
+from wheelleg.robot.rotations import axis_rotation
 from wheelleg.robot.tree import build_tree
 from wheelleg.scenarios import load_scenario
 from wheelleg.viz.plots import plot_support_margin

@@ -12,7 +12,6 @@ from scipy.spatial.transform import Rotation
 
 from wheelleg.control.odometry import HEADING_CALIBRATION_S, Odometry, Pose2D, crawl_heading
 from wheelleg.control.path_follower import DECEL_MPS2, LOOKAHEAD_M, PathFollower
-from wheelleg.control.posture import pitch_quat
 from wheelleg.control.types import Observation
 from wheelleg.models.crawl_kinematics import crawl_posture
 from wheelleg.planning.crawl_path import (
@@ -26,6 +25,7 @@ from wheelleg.planning.crawl_path import (
 )
 from wheelleg.robot.joints import WHEELS
 from wheelleg.robot.params import DEFAULT
+from wheelleg.robot.rotations import pitch_quat
 from wheelleg.scenarios import load_scenario
 from wheelleg.scenarios.geometry import centreline, exit_pose, polyline_distance
 from wheelleg.scenarios.schema import PathFollowing

@@ -7,11 +7,12 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from wheelleg.control.posture import balanced_stance, pitch_quat
+from wheelleg.control.posture import balanced_stance
 from wheelleg.robot.dynamics import Dynamics, build_pinocchio, least_norm
 from wheelleg.robot.joints import ACTUATED
 from wheelleg.robot.mjcf import compile_robot
 from wheelleg.robot.params import DEFAULT
+from wheelleg.robot.rotations import pitch_quat
 from wheelleg.robot.urdf import urdf_string
 
 RNG = np.random.default_rng(7)

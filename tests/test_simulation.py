@@ -20,6 +20,7 @@ from wheelleg.robot.tree import ROOT
 from wheelleg.scenarios.geometry import centreline, exit_pose
 from wheelleg.scenarios.schema import Scenario
 from wheelleg.sim.drives import Drives
+from wheelleg.sim.sensing import RAW
 from wheelleg.sim.simulation import Simulation
 
 
@@ -46,7 +47,7 @@ def test_gyro_noise_and_bias_have_the_configured_statistics():
                                        "imu_gyro_bias_radps": [0.01, 0.0, -0.01]}))
     sim.place(np.zeros(N_ACTUATED), 0.0)
     errors = []
-    true = sim.data.sensordata[sim._gyro].copy()
+    true = sim.data.sensordata[RAW["imu_gyro"]].copy()
     for _ in range(4000):
         errors.append(sim.observe().imu_gyro_radps - true)
     errors = np.asarray(errors)

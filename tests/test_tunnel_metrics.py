@@ -11,7 +11,8 @@ from wheelleg.models.crawl_kinematics import crawl_posture, leg_reach
 from wheelleg.robot.dynamics import Dynamics
 from wheelleg.robot.params import DEFAULT
 from wheelleg.scenarios.schema import Scenario
-from wheelleg.sim.probes import GEOM_ROW, RobotGeoms, probe_columns
+from wheelleg.sim.probes import RobotGeoms
+from wheelleg.sim.reach import GEOM_ROW, probe_columns
 from wheelleg.sim.simulation import Simulation
 
 G = DEFAULT.geometry

@@ -28,7 +28,7 @@ from wheelleg.control.events import Event, EventList, EventSink
 from wheelleg.control.joint_hold import joint_gains
 from wheelleg.control.odometry import Odometry
 from wheelleg.control.path_follower import CrawlPath, PathFollower
-from wheelleg.control.posture import pitch_quat, support_feet
+from wheelleg.control.posture import support_feet
 from wheelleg.control.types import Command, Observation, OperatorCommand
 from wheelleg.models.crawl_kinematics import (
     CRAWL_TORSO_PITCH_RAD,
@@ -46,6 +46,7 @@ from wheelleg.models.reachability import Unreachable
 from wheelleg.robot.dynamics import Dynamics
 from wheelleg.robot.joints import INDEX, N_ACTUATED, WHEELS
 from wheelleg.robot.params import DEFAULT, SIDE_SIGN, RobotParams
+from wheelleg.robot.rotations import pitch_quat
 
 HEIGHT_STEP_M = 0.001
 """Grid of the posture table [m]."""

@@ -4,11 +4,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from wheelleg.control.posture import pitch_quat
 from wheelleg.control.types import Command, Observation, OperatorCommand
 from wheelleg.robot.dynamics import Dynamics
 from wheelleg.robot.joints import N_ACTUATED, WHEELS, arm, leg
 from wheelleg.robot.params import DEFAULT, RobotParams
+from wheelleg.robot.rotations import pitch_quat
 
 WHEEL_BRAKE_KP_NMPRAD = 200.0
 """Position gain of drive wheels braked in place [N m/rad] (assumed: 1 cm of rolling,

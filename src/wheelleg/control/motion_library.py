@@ -33,16 +33,17 @@ from scipy.optimize import least_squares
 from wheelleg.control.estimator import Estimator
 from wheelleg.control.events import Event, EventList, EventSink
 from wheelleg.control.joint_hold import WHEEL_BRAKE_KD_NMSPRAD, WHEEL_BRAKE_KP_NMPRAD, joint_gains
-from wheelleg.control.posture import DEFAULT_TORSO_HEIGHT_M, pitch_quat
+from wheelleg.control.posture import DEFAULT_TORSO_HEIGHT_M
 from wheelleg.control.types import Command, Observation, OperatorCommand
 from wheelleg.models.crawl_kinematics import CRAWL_TORSO_PITCH_RAD, crawl_posture
 from wheelleg.models.kneel import kneel_target
 from wheelleg.models.reachability import Unreachable
 from wheelleg.models.support import support_margin
-from wheelleg.models.three_link import axis_rotation, body_poses, lowest_points
+from wheelleg.models.three_link import body_poses, lowest_points
 from wheelleg.robot.dynamics import Dynamics
 from wheelleg.robot.joints import ACTUATED, INDEX, N_ACTUATED, WHEELS
 from wheelleg.robot.params import RobotParams
+from wheelleg.robot.rotations import axis_rotation, pitch_quat
 from wheelleg.robot.tree import RobotTree, build_tree
 
 

@@ -12,11 +12,7 @@ from wheelleg.models.reachability import Unreachable
 from wheelleg.robot.dynamics import Dynamics
 from wheelleg.robot.joints import N_ACTUATED, arm, leg
 from wheelleg.robot.params import RobotParams
-
-
-def pitch_quat(pitch_rad: float) -> np.ndarray:
-    """Attitude (w, x, y, z) of a torso pitched `pitch_rad` [rad] about y (+: forward)."""
-    return np.array([np.cos(pitch_rad / 2), 0.0, np.sin(pitch_rad / 2), 0.0])
+from wheelleg.robot.rotations import pitch_quat
 
 
 def tilt_rad(imu_quat: np.ndarray, pitch_rad: float) -> float:

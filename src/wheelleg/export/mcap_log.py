@@ -25,6 +25,7 @@ import numpy as np
 from mcap.writer import Writer
 
 from wheelleg.export.run_record import Geom, RunRecord
+from wheelleg.robot.rotations import quat_rotate
 
 _NUM = {"type": "number"}
 _STR = {"type": "string"}
@@ -84,13 +85,6 @@ def _quat(q_wxyz) -> dict:
     return {"x": float(x), "y": float(y), "z": float(z), "w": float(w)}
 
 
-def _rotate(q_wxyz, v) -> np.ndarray:
-    w, x, y, z = q_wxyz
-    u = np.array((x, y, z))
-    v = np.asarray(v, dtype=float)
-    return v + 2 * np.cross(u, np.cross(u, v) + w * v)
-
-
 def _color(rgba) -> dict:
     r, g, b, a = (float(c) for c in rgba)
     return {"r": r, "g": g, "b": b, "a": a}
@@ -112,7 +106,7 @@ def _add_shape(entity: dict, geom: Geom) -> None:
                                     "bottom_scale": 1.0, "top_scale": 1.0, "color": color})
         if geom.kind == "capsule":
             for end in (-h, h):
-                centre = np.asarray(geom.pos) + _rotate(geom.quat_wxyz, (0.0, 0.0, end))
+                centre = np.asarray(geom.pos) + quat_rotate(geom.quat_wxyz, (0.0, 0.0, end))
                 entity["spheres"].append({"pose": {"position": _vec(centre),
                                                    "orientation": pose["orientation"]},
                                           "size": _vec((2 * r,) * 3), "color": color})

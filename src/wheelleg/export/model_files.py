@@ -20,11 +20,12 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from wheelleg.control.posture import initial_posture, pitch_quat, support_feet
+from wheelleg.control.posture import initial_posture, support_feet
 from wheelleg.robot.dynamics import Dynamics
 from wheelleg.robot.joints import ACTUATED
 from wheelleg.robot.mjcf import COLLISION_GROUP, add_ground, robot_spec
 from wheelleg.robot.params import DEFAULT, RobotParams
+from wheelleg.robot.rotations import pitch_quat
 from wheelleg.robot.urdf import urdf_string
 
 ROBOT_FILE = "bhr_w.xml"

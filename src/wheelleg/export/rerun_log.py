@@ -17,6 +17,7 @@ import rerun as rr
 import rerun.blueprint as rrb
 
 from wheelleg.export.run_record import Geom, RunRecord
+from wheelleg.robot.rotations import quat_rotate, xyzw
 
 TIMELINE = "sim_time"
 """The one timeline: simulated time."""
@@ -26,24 +27,11 @@ _LEVELS = {"fault": rr.TextLogLevel.ERROR, "warning": rr.TextLogLevel.WARN,
 """Event kinds above INFO."""
 
 
-def _xyzw(quat_wxyz) -> np.ndarray:
-    q = np.asarray(quat_wxyz, dtype=float)
-    return q[..., [1, 2, 3, 0]]
-
-
-def _rotate(quat_wxyz, v) -> np.ndarray:
-    """`v` turned by the quaternion (w, x, y, z)."""
-    w, x, y, z = quat_wxyz
-    u = np.array((x, y, z))
-    v = np.asarray(v, dtype=float)
-    return v + 2 * np.cross(u, np.cross(u, v) + w * v)
-
-
 def shape(geom: Geom):
     """The Rerun archetype drawing `geom` in its body's frame (None for a plane)."""
     rgb = [int(255 * c) for c in geom.rgba]
     r, h = geom.size[0], geom.size[1]
-    quat = rr.Quaternion(xyzw=_xyzw(geom.quat_wxyz))
+    quat = rr.Quaternion(xyzw=xyzw(geom.quat_wxyz))
     if geom.kind == "box":
         return rr.Boxes3D(half_sizes=[geom.size], centers=[geom.pos], quaternions=[quat],
                           colors=[rgb], fill_mode="solid")
@@ -55,7 +43,7 @@ def shape(geom: Geom):
                               quaternions=[quat], colors=[rgb], fill_mode="solid")
     if geom.kind == "capsule":
         # Rerun's capsule starts at its translation and runs along +z.
-        start = np.asarray(geom.pos) - _rotate(geom.quat_wxyz, (0.0, 0.0, h))
+        start = np.asarray(geom.pos) - quat_rotate(geom.quat_wxyz, (0.0, 0.0, h))
         return rr.Capsules3D(lengths=[2 * h], radii=[r], translations=[start],
                              quaternions=[quat], colors=[rgb], fill_mode="solid")
     return None
@@ -84,7 +72,7 @@ def write_rrd(record: RunRecord, path: Path) -> None:
         rec.send_columns(f"world/robot/{body}", indexes=times,
                          columns=rr.Transform3D.columns(
                              translation=record.body_pos[:, k],
-                             quaternion=_xyzw(record.body_quat_wxyz[:, k])))
+                             quaternion=xyzw(record.body_quat_wxyz[:, k])))
     for geom in record.geoms:
         drawn = shape(geom)
         if drawn is None:

@@ -19,6 +19,7 @@ import numpy as np
 from wheelleg.eval.telemetry import read_telemetry
 from wheelleg.robot.joints import ACTUATED
 from wheelleg.robot.mjcf import robot_spec
+from wheelleg.robot.rotations import rpy_to_quat
 from wheelleg.scenarios import ScenarioError, load_scenario
 from wheelleg.scenarios.schema import Scenario
 from wheelleg.sim.truth import true_params
@@ -91,15 +92,6 @@ def _scenario(run: Path, metrics: dict, scenario: str | None) -> Scenario:
         raise RunError(f"{e}{hint}") from None
 
 
-def _zyx_quat(roll: np.ndarray, pitch: np.ndarray, yaw: np.ndarray) -> np.ndarray:
-    """Quaternions (w, x, y, z), (n, 4), of roll-pitch-yaw angles (ZYX) [rad]."""
-    cr, sr = np.cos(roll / 2), np.sin(roll / 2)
-    cp, sp = np.cos(pitch / 2), np.sin(pitch / 2)
-    cy, sy = np.cos(yaw / 2), np.sin(yaw / 2)
-    return np.column_stack((cr * cp * cy + sr * sp * sy, sr * cp * cy - cr * sp * sy,
-                            cr * sp * cy + sr * cp * sy, cr * cp * sy - sr * sp * cy))
-
-
 def _geoms(m: mujoco.MjModel) -> list[Geom]:
     """The model's geoms, the robot's first; a tunnel's are in the world frame (its body
     sits at the origin)."""
@@ -148,7 +140,7 @@ def load_run(run_dir: Path, rate_hz: float = DEFAULT_RATE_HZ,
     t = tel["time_s"]
     step = max(1, round(1.0 / (rate_hz * float(np.median(np.diff(t))))) if len(t) > 1 else 1)
     rows = np.unique(np.append(np.arange(0, len(t), step), len(t) - 1))
-    quat = _zyx_quat(tel["torso_roll_rad"][rows], tel["torso_pitch_rad"][rows],
+    quat = rpy_to_quat(tel["torso_roll_rad"][rows], tel["torso_pitch_rad"][rows],
                      tel["torso_yaw_rad"][rows])
     base = np.column_stack([tel[f"base_{a}_m"][rows] for a in "xyz"])
     jadr = [m.jnt_qposadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, n)] for n in ACTUATED]

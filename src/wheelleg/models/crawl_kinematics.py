@@ -39,9 +39,10 @@ from math import asin, atan2, cos, degrees, hypot, inf, isinf, pi, sin
 import numpy as np
 
 from wheelleg.models.reachability import Unreachable
-from wheelleg.models.three_link import axis_rotation, body_poses, lowest_points
+from wheelleg.models.three_link import body_poses, lowest_points
 from wheelleg.robot.joints import ACTUATED
 from wheelleg.robot.params import DEFAULT, SIDE_SIGN, RobotParams
+from wheelleg.robot.rotations import axis_rotation
 from wheelleg.robot.tree import build_tree
 
 CRAWL_TORSO_PITCH_RAD = pi / 2

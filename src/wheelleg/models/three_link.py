@@ -30,6 +30,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from wheelleg.robot.params import DEFAULT, RobotParams
+from wheelleg.robot.rotations import axis_rotation, quat_matrix
 from wheelleg.robot.tree import RobotTree, Shape, build_tree
 
 Pose = tuple[np.ndarray, np.ndarray]
@@ -37,22 +38,6 @@ Pose = tuple[np.ndarray, np.ndarray]
 
 ARM_JOINTS = ("shoulder_pitch", "shoulder_roll", "elbow")
 """Arm joints in the order of `wheelleg.robot.params.Posture.arm_stand`."""
-
-
-def axis_rotation(axis: Iterable[float], angle_rad: float) -> np.ndarray:
-    """Rotation matrix (3, 3) of `angle_rad` [rad] about the unit vector `axis` (Rodrigues)."""
-    k = np.asarray(tuple(axis), dtype=float)
-    K = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
-    return np.eye(3) + np.sin(angle_rad) * K + (1.0 - np.cos(angle_rad)) * (K @ K)
-
-
-def _quat_rotation(q: tuple[float, float, float, float]) -> np.ndarray:
-    w, x, y, z = q
-    return np.array([
-        [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-        [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-        [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
-    ])
 
 
 def body_poses(tree: RobotTree, q_rad: Mapping[str, float],
@@ -79,7 +64,7 @@ def body_poses(tree: RobotTree, q_rad: Mapping[str, float],
 def shape_lowest_z(shape: Shape, pose: Pose) -> float:
     """Height [m] of the lowest point of `shape` on a body at world `pose`."""
     R_body, p_body = pose
-    R = R_body @ _quat_rotation(shape.quat)
+    R = R_body @ quat_matrix(shape.quat)
     z = float(p_body[2] + R_body[2] @ np.asarray(shape.pos))
     up = R[2]  # world z of the shape's axes
     if shape.kind == "sphere":

@@ -14,6 +14,7 @@ import xml.etree.ElementTree as ET
 import numpy as np
 
 from wheelleg.robot.params import DEFAULT, Inertial, RobotParams
+from wheelleg.robot.rotations import quat_to_rpy
 from wheelleg.robot.tree import Body, RobotTree, Shape, Vec3, build_tree
 
 SENSOR_LINK_NOTE = ("each ankle link carries the six-axis force-torque sensor "
@@ -30,14 +31,6 @@ def _n(x: float) -> str:
 
 def _v(x) -> str:
     return " ".join(_n(a) for a in x)
-
-
-def _rpy(quat_wxyz) -> tuple[float, float, float]:
-    w, x, y, z = quat_wxyz
-    roll = np.arctan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
-    pitch = np.arcsin(np.clip(2 * (w * y - z * x), -1.0, 1.0))
-    yaw = np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
-    return (roll, pitch, yaw)
 
 
 def _geometry(parent: ET.Element, shape: Shape) -> None:
@@ -94,7 +87,7 @@ def _link(robot: ET.Element, b: Body, inertial: Inertial) -> None:
     for shape in b.shapes:
         for tag in ("visual", "collision"):
             el = ET.SubElement(link, tag, name=f"{shape.name}_{tag}")
-            ET.SubElement(el, "origin", xyz=_v(shape.pos), rpy=_v(_rpy(shape.quat)))
+            ET.SubElement(el, "origin", xyz=_v(shape.pos), rpy=_v(quat_to_rpy(shape.quat)))
             _geometry(el, shape)
 
 

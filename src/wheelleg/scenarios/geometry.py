@@ -1,4 +1,4 @@
-"""Plane geometry of the scenario world: tunnel centrelines and their pieces.
+"""Geometry of the scenario world: tunnel centrelines and their pieces, the world's boxes.
 
 Pure geometry, shared by the world builder (walls and ceilings), the operator (a
 tunnel's centreline as a path to follow: the map is the operator's knowledge, not the
@@ -11,6 +11,8 @@ from dataclasses import dataclass
 from math import ceil, cos, radians, sin
 
 import numpy as np
+
+from wheelleg.robot.rotations import pitch_quat, yaw_quat
 
 ARC_PIECE_RAD = radians(5.0)
 """Arcs are built from straight pieces spanning at most this angle [rad]."""
@@ -123,3 +125,54 @@ def polyline_distance(points: np.ndarray, xy: np.ndarray) -> tuple[np.ndarray, n
     rows = np.arange(len(xy))
     cross = ab[k, 0] * ap[rows, k, 1] - ab[k, 1] * ap[rows, k, 0]
     return np.sign(cross) * d[rows, k], cum[k] + t[rows, k] * seg_len[k]
+
+
+@dataclass(frozen=True)
+class WorldBox:
+    """One box of the scenario's world, as any physics engine builds it."""
+
+    name: str
+    centre_m: tuple[float, float, float]
+    """Centre in the world [m]."""
+    half_m: tuple[float, float, float]
+    """Half extents along the box's own axes [m]."""
+    quat: tuple[float, float, float, float]
+    """Orientation (w, x, y, z)."""
+    kind: str
+    """'tunnel' (a wall or ceiling piece), 'box' or 'slope'."""
+    group: int = -1
+    """The tunnel the piece belongs to (its index in the scenario), -1 for none."""
+
+
+SLOPE_THICKNESS_M = 0.05
+"""Thickness of a slope's slab [m]."""
+
+
+def world_boxes(world) -> list[WorldBox]:
+    """Every box of the scenario's world (`scenarios.schema.World`): each tunnel's walls
+    and ceiling pieces, the boxes, the slopes as tilted slabs whose top surface starts
+    at the ground at `start_x_m`."""
+    out: list[WorldBox] = []
+    for k, tunnel in enumerate(world.tunnels):
+        t, w, c = tunnel.wall_thickness_m, tunnel.width_m, tunnel.clearance_m
+        for i, piece in enumerate(tunnel_pieces(tunnel)):
+            for side, offset in (("l", (w + t) / 2), ("r", -(w + t) / 2)):
+                p = piece.offset(offset)
+                out.append(WorldBox(f"tunnel{k}_wall{side}{i}", (p.x, p.y, (c + t) / 2),
+                                    (piece.length_at(offset) / 2 + t / 2, t / 2, (c + t) / 2),
+                                    tuple(yaw_quat(p.yaw)), "tunnel", k))
+            mid = piece.offset(0.0)
+            out.append(WorldBox(f"tunnel{k}_ceiling{i}", (mid.x, mid.y, c + t / 2),
+                                (piece.length_at(w / 2 + t) / 2 + t / 2, w / 2 + t, t / 2),
+                                tuple(yaw_quat(mid.yaw)), "tunnel", k))
+    for k, box in enumerate(world.boxes):
+        out.append(WorldBox(f"box{k}", tuple(box.pos_m), tuple(0.5 * s for s in box.size_m),
+                            tuple(yaw_quat(radians(box.yaw_deg))), "box"))
+    for k, slope in enumerate(world.slopes):
+        a, thick = radians(slope.angle_deg), SLOPE_THICKNESS_M
+        cx = slope.start_x_m + 0.5 * slope.length_m * cos(a) + 0.5 * thick * sin(a)
+        cz = 0.5 * slope.length_m * sin(a) - 0.5 * thick * cos(a)
+        out.append(WorldBox(f"slope{k}", (cx, 0.0, cz),
+                            (slope.length_m / 2, slope.width_m / 2, thick / 2),
+                            tuple(pitch_quat(-a)), "slope"))
+    return out

@@ -18,37 +18,17 @@ from wheelleg.interface import Robot, RobotStopped
 from wheelleg.robot.joints import ACTUATED, N_ACTUATED
 from wheelleg.robot.mjcf import IMU_ACCEL, IMU_GYRO, IMU_QUAT, robot_spec
 from wheelleg.robot.params import DEFAULT, RobotParams
+from wheelleg.robot.rotations import pitch_quat, quat_multiply, yaw_quat
 from wheelleg.robot.tree import IMU_SITE, build_tree
-from wheelleg.scenarios.schema import Scenario, Sensors
+from wheelleg.scenarios.schema import Scenario
 from wheelleg.sim.drives import Drives
 from wheelleg.sim.faults import FaultInjector, add_joint_locks
 from wheelleg.sim.mujoco_truth import MujocoTruth
-from wheelleg.sim.probes import BODY, FLOOR_HIT, KNEE, KNEE_FORCE, TUNNEL, TouchWatch
+from wheelleg.sim.probes import KNEE_FORCE, TouchWatch
+from wheelleg.sim.sensing import RAW, RAW_SIZE, SensorModel
 from wheelleg.sim.truth import Truth, true_params
+from wheelleg.sim.truth_columns import BODY, FLOOR_HIT, KNEE, TUNNEL
 from wheelleg.sim.world import build_world, tunnel_body_name
-
-
-class SensorModel:
-    """Noise, bias and latency on the raw sensor vector."""
-
-    def __init__(self, cfg: Sensors, n: int, rng: np.random.Generator) -> None:
-        self.cfg = cfg
-        self.rng = rng
-        self.latency = cfg.latency_ms
-        self._ring = np.zeros((self.latency + 1, n))
-        self._k = 0
-        self.noisy = any((cfg.imu_attitude_noise_rad, cfg.imu_gyro_noise_radps,
-                          cfg.imu_accel_noise_mps2, cfg.encoder_noise_rad,
-                          cfg.encoder_velocity_noise_radps, any(cfg.imu_gyro_bias_radps)))
-
-    def push(self, raw: np.ndarray) -> np.ndarray:
-        """Store this cycle's reading; return the one the controller sees now."""
-        if self.latency == 0:
-            return raw
-        self._ring[self._k % (self.latency + 1)] = raw
-        self._k += 1
-        # Until the pipe fills, the oldest reading is the first one.
-        return self._ring[max(self._k - 1 - self.latency, 0) % (self.latency + 1)]
 
 
 class Simulation(Robot):
@@ -80,17 +60,15 @@ class Simulation(Robot):
         # Sensor layout.
         adr = {mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_SENSOR, i): m.sensor_adr[i]
                for i in range(m.nsensor)}
-        self.n_obs_sensors = adr[f"{self.params.sides[-1]}_ankle_torque"] + 3
-        self._quat = slice(adr[IMU_QUAT], adr[IMU_QUAT] + 4)
-        self._gyro = slice(adr[IMU_GYRO], adr[IMU_GYRO] + 3)
-        self._acc = slice(adr[IMU_ACCEL], adr[IMU_ACCEL] + 3)
-        q0 = adr[f"{ACTUATED[0]}_pos"]
-        self._q = slice(q0, q0 + N_ACTUATED)
-        v0 = adr[f"{ACTUATED[0]}_vel"]
-        self._dq = slice(v0, v0 + N_ACTUATED)
-        f0 = adr[f"{self.params.sides[0]}_ankle_force"]
-        self._ft = slice(f0, f0 + 12)
-        self.sensor_slice = {"imu_quat": self._quat, "q": self._q, "dq": self._dq}
+        # MuJoCo's sensors are declared in the raw readings' order (`sim.sensing.RAW`),
+        # so the first RAW_SIZE entries of `sensordata` are the raw reading vector.
+        assert [adr[IMU_QUAT], adr[IMU_GYRO], adr[IMU_ACCEL], adr[f"{ACTUATED[0]}_pos"],
+                adr[f"{ACTUATED[0]}_vel"], adr[f"{self.params.sides[0]}_ankle_force"],
+                adr[f"{self.params.sides[-1]}_ankle_torque"] + 3] == [
+            RAW[k].start for k in ("imu_quat", "imu_gyro", "imu_accel", "q", "dq", "ankle_ft")
+        ] + [RAW_SIZE]
+        self._q, self._dq = RAW["q"], RAW["dq"]
+        self.sensor_slice = {"imu_quat": RAW["imu_quat"], "q": self._q, "dq": self._dq}
         """Slices of `MjData.sensordata` (encoders are the drives' own, undelayed)."""
         self.contact_slices = {
             g: np.array([adr[n] for n in names], dtype=int)
@@ -112,8 +90,7 @@ class Simulation(Robot):
         """Names each unwanted contact as it starts, in `events`."""
         # The pads push the floor down: the ground's vertical force is minus their z.
         self.knee_force_z = np.array([adr[n] + 2 for n in self.contact_groups[KNEE_FORCE]])
-        self.sensors = SensorModel(scenario.sensors, self.n_obs_sensors, self.rng)
-        self._bias = np.asarray(scenario.sensors.imu_gyro_bias_radps, dtype=float)
+        self.sensors = SensorModel(scenario.sensors, self.rng)
         # Joint addresses of the actuated joints (drives read their own encoders).
         jid = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, n) for n in ACTUATED]
         self.qadr = m.jnt_qposadr[jid]
@@ -137,11 +114,7 @@ class Simulation(Robot):
         m, d = self.model, self.data
         mujoco.mj_resetData(m, d)
         d.qpos[self.qadr] = q_act
-        cy, sy = np.cos(yaw_rad / 2), np.sin(yaw_rad / 2)
-        cp, sp = np.cos(torso_pitch_rad / 2), np.sin(torso_pitch_rad / 2)
-        quat = np.zeros(4)
-        mujoco.mju_mulQuat(quat, np.array([cy, 0, 0, sy]), np.array([cp, 0, sp, 0]))
-        d.qpos[3:7] = quat
+        d.qpos[3:7] = quat_multiply(yaw_quat(yaw_rad), pitch_quat(torso_pitch_rad))
         d.qpos[:3] = (x_m, y_m, 0.0)
         mujoco.mj_kinematics(m, d)
         low = np.inf
@@ -172,24 +145,7 @@ class Simulation(Robot):
 
     def observe(self) -> Observation:
         """What the controller sees this cycle (noisy, biased, delayed)."""
-        raw = self.sensors.push(self.data.sensordata[: self.n_obs_sensors])
-        cfg = self.scenario.sensors
-        quat, gyro, acc = raw[self._quat], raw[self._gyro], raw[self._acc]
-        q, dq = raw[self._q], raw[self._dq]
-        if self.sensors.noisy:
-            rng = self.rng
-            small = 0.5 * cfg.imu_attitude_noise_rad * rng.standard_normal(3)
-            noisy_quat = np.empty(4)
-            mujoco.mju_mulQuat(noisy_quat, quat, np.array([1.0, *small]))
-            quat = noisy_quat / np.linalg.norm(noisy_quat)
-            gyro = gyro + self._bias + cfg.imu_gyro_noise_radps * rng.standard_normal(3)
-            acc = acc + cfg.imu_accel_noise_mps2 * rng.standard_normal(3)
-            q = q + cfg.encoder_noise_rad * rng.standard_normal(N_ACTUATED)
-            dq = dq + cfg.encoder_velocity_noise_radps * rng.standard_normal(N_ACTUATED)
-        ft = raw[self._ft].reshape(2, 2, 3)
-        obs = Observation(time_s=self.data.time, imu_quat=quat, imu_gyro_radps=gyro,
-                          imu_accel_mps2=acc, q=q, dq=dq, ankle_force_n=ft[:, 0],
-                          ankle_torque_nm=ft[:, 1])
+        obs = self.sensors.observe(self.data.sensordata[:RAW_SIZE], self.data.time)
         if self.faults is not None:
             self.faults.observe(obs)
         return obs
