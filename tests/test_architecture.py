@@ -105,10 +105,13 @@ def test_controllers_load_without_the_simulator():
 
 def test_evaluation_reads_the_simulator_through_its_truth_only():
     """`eval/` sees the simulator through `sim.truth` (the runner also builds the
-    simulated robot), and what it computes from telemetry loads no simulator at all."""
+    simulated robot on the chosen engine, and the campaign checks that engine), and what
+    it computes from telemetry loads no simulator at all."""
     offenders = [f"{f.relative_to(PKG)} imports {m}" for f in _files() if _layer(f) == "eval"
                  for m in _sim_modules(f) if m != "wheelleg.sim.truth"
-                 and not (f.name == "runner.py" and m == "wheelleg.sim.simulation")]
+                 and not (f.relative_to(PKG).as_posix() in ("eval/runner.py",
+                                                            "eval/campaign/run.py")
+                          and m == "wheelleg.sim.engines")]
     assert offenders == []
     # The campaign package runs trials through the runner: it is the runner's side.
     modules = [f"wheelleg.eval.{f.stem}" for f in _files() if _layer(f) == "eval"

@@ -27,12 +27,12 @@ from wheelleg.eval.campaign import (
     load_spec,
     make_trials,
     run_campaign,
-    scenario_yaml,
     wilson_interval,
 )
 from wheelleg.eval.campaign.report import label, unit
 from wheelleg.eval.campaign.spec import numeric_key
 from wheelleg.scenarios import Scenario, load_scenario
+from wheelleg.scenarios.loader import scenario_yaml
 from wheelleg.scenarios.schema import Perturbation, Sensors
 
 DOCS = Path(__file__).resolve().parents[1] / "docs" / "campaigns.md"

@@ -18,13 +18,13 @@ from wheelleg.control.events import Event
 from wheelleg.control.posture import tilt_rad
 from wheelleg.control.supervisor import IMU_TIMEOUT_S, TIP_OVER_RAD, Supervisor
 from wheelleg.control.types import Command, Mode
-from wheelleg.eval.campaign import scenario_yaml
 from wheelleg.eval.runner import run_scenario
 from wheelleg.eval.telemetry import read_telemetry
 from wheelleg.loop import RunLoop
 from wheelleg.models.crawl_kinematics import CRAWL_TORSO_PITCH_RAD
 from wheelleg.robot.joints import ACTUATED, INDEX, N_ACTUATED
 from wheelleg.scenarios import ScenarioError, load_scenario
+from wheelleg.scenarios.loader import scenario_yaml
 from wheelleg.scenarios.schema import Scenario
 from wheelleg.sim.sensing import RAW
 from wheelleg.sim.simulation import Simulation

@@ -20,8 +20,8 @@ from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
 
 from wheelleg.cli import main
-from wheelleg.eval.campaign import scenario_yaml
 from wheelleg.scenarios import Scenario, ScenarioError, load_scenario
+from wheelleg.scenarios.loader import scenario_yaml
 
 FULL: dict[str, Any] = {
     "description": "every key",

@@ -1,4 +1,5 @@
-"""The `wheelleg` command line: run, list, plot, model export, export, view, campaign."""
+"""The `wheelleg` command line: run, list, plot, model export, export, replay, view,
+campaign."""
 
 from __future__ import annotations
 
@@ -85,16 +86,29 @@ def video_options(args: argparse.Namespace):
     return options
 
 
+def check_engine(engine: str, scenario) -> None:
+    """Refuse, before any run folder exists, an engine that cannot run `scenario`."""
+    from wheelleg.sim.engines import engine_problem
+
+    problem = engine_problem(engine, scenario)
+    if problem is not None:
+        raise BadInput(problem)
+
+
 def cmd_run(args: argparse.Namespace) -> int:
     scenario = _load(args.scenario)
     preflight(scenario)
+    check_engine(args.engine, scenario)
     video = video_options(args)
+    if video is not None and args.engine != "mujoco":
+        raise BadInput(f"--video: rendered by MuJoCo, so with --engine mujoco only "
+                       f"(not {args.engine})")
     from wheelleg.eval.runner import run_scenario
 
     stamp = datetime.now().strftime("%Y%m%d-%H%M%S")
     out = Path(args.out) if args.out else Path("runs") / f"{scenario.name}-{stamp}"
     result = run_scenario(scenario, out, seed=args.seed, video=video or False,
-                          realtime=args.realtime, plots=not args.no_plots)
+                          realtime=args.realtime, plots=not args.no_plots, engine=args.engine)
     m = result.metrics
     status = "ok" if result.exit_code == 0 else ("FAILED" if m["completed"] else "INCOMPLETE")
     print(f"{scenario.name}: {status}  ({out})")
@@ -193,6 +207,40 @@ def cmd_export_run(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_replay(args: argparse.Namespace) -> int:
+    from wheelleg.eval.replay import ReplayError, replay_run
+
+    tolerances = {}
+    for name in ("rtol", "atol"):
+        try:
+            tolerances[name] = float(getattr(args, name))
+        except ValueError:
+            raise BadInput(f"--{name}: {getattr(args, name)!r} is not a number") from None
+        if not tolerances[name] >= 0.0:
+            raise BadInput(f"--{name}: must be at least 0, got {getattr(args, name)}")
+    out = Path(args.out) if args.out else None
+    if out is not None and not out.parent.is_dir():
+        raise BadInput(f"{out}: no folder {out.parent} to write into")
+    scenario = _load(args.scenario) if args.scenario else None
+    try:
+        result = replay_run(Path(args.run_dir), scenario, out, **tolerances)
+    except ReplayError as e:
+        raise BadInput(str(e)) from None
+    r = result.report
+    if r["identical"]:
+        how = ("bit for bit" if r["bit_identical"]
+               else f"within rtol {r['rtol']:g}, atol {r['atol']:g}")
+        print(f"{r['scenario']}: {r['cycles']} cycles replayed, commands identical {how}  "
+              f"({result.path})")
+    else:
+        first = r["first_difference"]
+        print(f"{r['scenario']}: commands DIFFER from t = {first['t_s']:.3f} s in "
+              f"{r['cycles_differing']} of {r['cycles']} cycles  ({result.path})")
+        for e in first["entries"][:5]:
+            print(f"  {e['column']}: recorded {e['recorded']!r}, replayed {e['replayed']!r}")
+    return result.exit_code
+
+
 def cmd_view(args: argparse.Namespace) -> int:
     import mujoco.viewer
 
@@ -221,13 +269,14 @@ def cmd_campaign(args: argparse.Namespace) -> int:
 
     scenario = _load(args.scenario)
     preflight(scenario)
+    check_engine(args.engine, scenario)
     stamp = datetime.now().strftime("%Y%m%d-%H%M%S")
     out = Path(args.out) if args.out else Path("runs") / f"campaign-{scenario.name}-{stamp}"
     try:
         spec = load_spec(args.randomize) if args.randomize else None
         result = run_campaign(scenario, args.trials, out, spec=spec, seed=args.seed,
                               backend=args.backend, workers=args.workers, address=args.address,
-                              keep_telemetry=args.keep_telemetry)
+                              keep_telemetry=args.keep_telemetry, engine=args.engine)
     except CampaignError as e:
         raise BadInput(str(e)) from None
     s = result.summary
@@ -247,6 +296,8 @@ def cmd_campaign(args: argparse.Namespace) -> int:
 
 
 def parser() -> argparse.ArgumentParser:
+    from wheelleg.sim.engines import ENGINES
+
     p = argparse.ArgumentParser(prog="wheelleg", description=__doc__)
     sub = p.add_subparsers(dest="command", required=True)
     r = sub.add_parser("run", help="run a scenario and write its run folder")
@@ -261,6 +312,8 @@ def parser() -> argparse.ArgumentParser:
     r.add_argument("--video-camera", metavar="VIEW",
                    help="chase (default: behind the robot, following it), side or top; "
                         "implies --video")
+    r.add_argument("--engine", default="mujoco", choices=ENGINES,
+                   help="physics engine: mujoco (default) or pybullet (docs/engines.md)")
     r.add_argument("--realtime", action="store_true", help="pace the run at wall-clock speed")
     r.add_argument("--no-plots", action="store_true",
                    help="skip plots/ (`wheelleg plot RUN` draws them later)")
@@ -288,6 +341,15 @@ def parser() -> argparse.ArgumentParser:
     xr.add_argument("--scenario", help="the run's scenario, a built-in name or YAML path "
                                        "(default: the one named in metrics.json)")
     xr.set_defaults(func=cmd_export_run)
+    rp = sub.add_parser("replay", help="run today's controllers on a recorded run's "
+                                       "observations and compare their commands")
+    rp.add_argument("run_dir", help="run folder (written by `wheelleg run`)")
+    rp.add_argument("--scenario", help="replay with this scenario (a built-in name or YAML "
+                                       "path: another tuning) instead of the run's own")
+    rp.add_argument("--out", help="report file (default RUN_DIR/replay.json)")
+    rp.add_argument("--rtol", default="1e-12", help="relative tolerance (default 1e-12)")
+    rp.add_argument("--atol", default="1e-12", help="absolute tolerance (default 1e-12)")
+    rp.set_defaults(func=cmd_replay)
     v = sub.add_parser("view", help="watch a scenario in MuJoCo's viewer")
     v.add_argument("scenario")
     v.add_argument("--seed", type=int)
@@ -305,6 +367,8 @@ def parser() -> argparse.ArgumentParser:
                    help="trials at once (default: CPU count, or the Ray cluster's CPUs)")
     c.add_argument("--out", help="campaign folder (default runs/campaign-<scenario>-<timestamp>)")
     c.add_argument("--seed", type=int, help="campaign seed (default: the scenario's seed)")
+    c.add_argument("--engine", default="mujoco", choices=ENGINES,
+                   help="physics engine of every trial: mujoco (default) or pybullet")
     c.add_argument("--keep-telemetry", action="store_true",
                    help="keep every trial's telemetry (default: failing trials' only)")
     c.set_defaults(func=cmd_campaign)

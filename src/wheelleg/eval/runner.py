@@ -35,8 +35,9 @@ from wheelleg.operator.timeline import Timeline
 from wheelleg.planning.crawl_path import crawl_path
 from wheelleg.robot.dynamics import Dynamics
 from wheelleg.scenarios.controllers import configs
+from wheelleg.scenarios.loader import scenario_yaml
 from wheelleg.scenarios.schema import Scenario
-from wheelleg.sim.simulation import Simulation
+from wheelleg.sim.engines import make_robot
 from wheelleg.sim.truth import true_params
 from wheelleg.viz.plots import plot_run, plot_support_margin
 from wheelleg.viz.standup_plots import plot_standup
@@ -44,9 +45,11 @@ from wheelleg.viz.video import VideoOptions, VideoRecorder
 
 MOTION_REQUESTS = {"crawl_to_kneel", "kneel_to_crawl", "stand"}
 """Requests that may play the motion library (`stand` from crawling kneels first)."""
-ARTIFACTS = ("metrics.json", "telemetry.parquet", "events.jsonl", "plots", "video.mp4",
-             "telemetry.rrd", "telemetry.mcap")
-"""What a run (or `wheelleg export` from it) writes into its folder."""
+ARTIFACTS = ("metrics.json", "scenario.yaml", "telemetry.parquet", "events.jsonl", "plots",
+             "video.mp4", "telemetry.rrd", "telemetry.mcap", "replay.json")
+"""What a run (or `wheelleg export` or `wheelleg replay` from it) writes into its folder."""
+SCENARIO_FILE = "scenario.yaml"
+"""The scenario of a run, as run, in its run folder."""
 
 
 @dataclass
@@ -100,10 +103,14 @@ def _write_json(path: Path, obj: Any) -> None:
 
 def run_scenario(scenario: Scenario, out_dir: Path, seed: int | None = None,
                  video: bool | VideoOptions = False, realtime: bool = False,
-                 plots: bool = True, progress: bool | None = None) -> RunResult:
-    """Simulate `scenario`, write the run folder `out_dir`, return the metrics. `video`:
-    also render video.mp4 (`True`: with the default `VideoOptions`). `progress`: show
-    the run's progress on stderr (`loop.Progress`); None: when stderr is a terminal."""
+                 plots: bool = True, progress: bool | None = None,
+                 engine: str = "mujoco") -> RunResult:
+    """Simulate `scenario` on the physics `engine` (`sim.engines.ENGINES`), write the
+    run folder `out_dir`, return the metrics. `video`: also render video.mp4 (`True`:
+    with the default `VideoOptions`; MuJoCo only). `progress`: show the run's progress
+    on stderr (`loop.Progress`); None: when stderr is a terminal."""
+    if video and engine != "mujoco":
+        raise ValueError("--video: rendered by MuJoCo, so with --engine mujoco only")
     seed = scenario.seed if seed is None else seed
     out_dir.mkdir(parents=True, exist_ok=True)
     # A run folder holds one run: what an earlier run left there would mix in.
@@ -113,12 +120,15 @@ def run_scenario(scenario: Scenario, out_dir: Path, seed: int | None = None,
             shutil.rmtree(old)
         elif old.exists():
             old.unlink()
+    # The scenario as run, every key resolved: what `wheelleg replay` rebuilds it from.
+    (out_dir / SCENARIO_FILE).write_text(scenario_yaml(scenario), encoding="utf-8")
     events = EventLog(out_dir / "events.jsonl")
     wall0 = time.perf_counter()
-    metrics: dict[str, Any] = {"scenario": scenario.name, "seed": seed, "completed": False,
-                               "success": False}
+    metrics: dict[str, Any] = {"scenario": scenario.name, "seed": seed, "engine": engine,
+                               "completed": False, "success": False}
     try:
-        metrics.update(_simulate(scenario, out_dir, seed, events, video, realtime, progress))
+        metrics.update(_simulate(scenario, out_dir, seed, events, video, realtime, progress,
+                                 engine))
     except Exception as exc:  # a bug must still leave a complete run folder
         events.emit(Event(0.0, "fault", f"run aborted: {type(exc).__name__}: {exc}",
                            {"traceback": traceback.format_exc()}))
@@ -173,25 +183,40 @@ def scenario_metrics(tel: dict[str, np.ndarray], scenario: Scenario) -> dict[str
 
 
 def prepare(scenario: Scenario, seed: int | None = None,
-            events: EventSink | None = None) -> RunLoop:
-    """The run loop of `scenario`: the simulated robot placed in its starting pose, its
-    supervisor and operator, all writing their events into `events` (kept in memory
-    when None), with no hooks yet."""
+            events: EventSink | None = None, engine: str = "mujoco") -> RunLoop:
+    """The run loop of `scenario`: the robot simulated on `engine` placed in its starting
+    pose, its supervisor and operator, all writing their events into `events` (kept in
+    memory when None), with no hooks yet."""
     events = EventList() if events is None else events
-    sim = Simulation(scenario, seed, events=events)
+    sim = make_robot(engine, scenario, seed, events)
     init = scenario.robot.initial
-    q0, pitch0 = initial_posture(init.pose, Dynamics(), init.com_height_m, init.torso_height_m)
+    q0, pitch0 = start = start_posture(scenario)
     sim.place(q0, pitch0 + radians(init.pitch_deg), init.x_m, init.y_m, radians(init.yaw_deg))
-    supervisor = Supervisor(Mode(init.mode), init.pose, q0, pitch0,
-                            crawl_path=crawl_path(scenario), events=events,
-                            configs=configs(scenario.controllers))
-    return RunLoop(sim, supervisor, Timeline(scenario.operator.timeline), events)
+    return RunLoop(sim, supervisor(scenario, events, start),
+                   Timeline(scenario.operator.timeline), events)
+
+
+def start_posture(scenario: Scenario) -> tuple[np.ndarray, float]:
+    """The joint angles [rad] and torso pitch [rad] the scenario's robot starts in."""
+    init = scenario.robot.initial
+    return initial_posture(init.pose, Dynamics(), init.com_height_m, init.torso_height_m)
+
+
+def supervisor(scenario: Scenario, events: EventSink,
+               start: tuple[np.ndarray, float] | None = None) -> Supervisor:
+    """The supervisor of `scenario` (`start`: its `start_posture`, computed when None),
+    in its start mode and pose, with its tuning and its crawl path: all that the
+    controllers know of the scenario."""
+    q0, pitch0 = start_posture(scenario) if start is None else start
+    init = scenario.robot.initial
+    return Supervisor(Mode(init.mode), init.pose, q0, pitch0, crawl_path=crawl_path(scenario),
+                      events=events, configs=configs(scenario.controllers))
 
 
 def _simulate(scenario: Scenario, out_dir: Path, seed: int, events: EventLog,
               video: bool | VideoOptions, realtime: bool,
-              progress: bool | None) -> dict[str, Any]:
-    loop = prepare(scenario, seed, events)
+              progress: bool | None, engine: str) -> dict[str, Any]:
+    loop = prepare(scenario, seed, events, engine)
     sim = loop.robot
     telemetry = TelemetryWriter(out_dir / "telemetry.parquet", sim.truth())
     loop.after_command.append(telemetry.capture)

@@ -5,8 +5,9 @@
 every finished chunk readable (`pyarrow.parquet.read_table(path)` or
 `pandas.read_parquet(path)` read the directory as one table).
 
-A row holds what the run loop knew (time, mode, the operator's command, the estimate)
-and the ground truth of the robot (`sim.truth.Truth`: the hot loop only copies raw
+A row holds what the run loop knew (time, mode, the operator's command, the estimate,
+the observation as delivered and the command sent: `eval/records.py`) and the ground
+truth of the robot (`sim.truth.Truth`: the hot loop only copies raw
 arrays, the named columns are derived per chunk), so logging costs a few microseconds a
 cycle.
 """
@@ -22,6 +23,7 @@ import pyarrow.parquet as pq
 
 from wheelleg.control.estimator import ESTIMATE_FIELDS
 from wheelleg.control.types import Mode
+from wheelleg.eval.records import Records
 from wheelleg.sim.truth import CHUNK_ROWS, Truth
 
 if TYPE_CHECKING:
@@ -39,9 +41,10 @@ class TelemetryWriter:
         path.mkdir(parents=True, exist_ok=True)
         self.truth = truth
         n = CHUNK_ROWS
-        self._scalars = np.zeros((n, 4))
-        """time [s], mode index, commanded v [m/s] and yaw rate [rad/s]"""
+        self._scalars = np.zeros((n, 2))
+        """time [s], mode index"""
         self._est = np.zeros((n, len(ESTIMATE_FIELDS)))
+        self._records = Records(n)
         self._row = 0
         self._part = 0
 
@@ -50,10 +53,10 @@ class TelemetryWriter:
         step, the state at its time, the estimate made from it and the torque applied
         from it."""
         i = self._row
-        supervisor, op = loop.controller, loop.operator_command
-        self._scalars[i] = (loop.robot.time_s, _MODE_INDEX[supervisor.mode], op.v_mps,
-                            op.yaw_rate_radps)
+        supervisor = loop.controller
+        self._scalars[i] = (loop.robot.time_s, _MODE_INDEX[supervisor.mode])
         self._est[i] = supervisor.estimate
+        self._records.capture(i, loop.observation, loop.operator_command, loop.command)
         self.truth.capture(i)
         self._row = i + 1
         if self._row == CHUNK_ROWS:
@@ -63,11 +66,10 @@ class TelemetryWriter:
         cols: dict[str, np.ndarray] = {"time_s": self._scalars[:n, 0].copy()}
         cols["mode"] = pa.DictionaryArray.from_arrays(
             pa.array(self._scalars[:n, 1].astype(np.int8)), MODES)
-        cols["v_cmd_mps"] = self._scalars[:n, 2].copy()
-        cols["yaw_rate_cmd_radps"] = self._scalars[:n, 3].copy()
         for k, name in enumerate(ESTIMATE_FIELDS):
             cols[f"est_{name}"] = self._est[:n, k].copy()
         cols.update(self.truth.columns(n))
+        cols.update(self._records.columns(n))
         return cols
 
     def flush(self) -> None:

@@ -33,12 +33,15 @@ def _v(x) -> str:
     return " ".join(_n(a) for a in x)
 
 
-def _geometry(parent: ET.Element, shape: Shape) -> None:
+def _geometry(parent: ET.Element, shape: Shape, capsules: bool) -> None:
     geo = ET.SubElement(parent, "geometry")
     if shape.kind == "box":
         ET.SubElement(geo, "box", size=_v(2 * np.asarray(shape.size)))
     elif shape.kind == "sphere":
         ET.SubElement(geo, "sphere", radius=_n(shape.size[0]))
+    elif shape.kind == "capsule" and capsules:
+        # PyBullet's extension: `length` is the cylinder between the two caps.
+        ET.SubElement(geo, "capsule", radius=_n(shape.size[0]), length=_n(2 * shape.size[1]))
     else:
         # URDF has no capsule: a cylinder of the capsule's full length stands in.
         length = 2 * shape.size[1] + (2 * shape.size[0] if shape.kind == "capsule" else 0.0)
@@ -76,7 +79,7 @@ def _inertials(tree: RobotTree) -> dict[str, Inertial]:
     return out
 
 
-def _link(robot: ET.Element, b: Body, inertial: Inertial) -> None:
+def _link(robot: ET.Element, b: Body, inertial: Inertial, capsules: bool) -> None:
     link = ET.SubElement(robot, "link", name=b.name)
     el = ET.SubElement(link, "inertial")
     ET.SubElement(el, "origin", xyz=_v(inertial.com_m), rpy="0 0 0")
@@ -88,18 +91,22 @@ def _link(robot: ET.Element, b: Body, inertial: Inertial) -> None:
         for tag in ("visual", "collision"):
             el = ET.SubElement(link, tag, name=f"{shape.name}_{tag}")
             ET.SubElement(el, "origin", xyz=_v(shape.pos), rpy=_v(quat_to_rpy(shape.quat)))
-            _geometry(el, shape)
+            _geometry(el, shape, capsules)
 
 
-def urdf_string(params: RobotParams = DEFAULT) -> str:
+def urdf_string(params: RobotParams = DEFAULT, tree: RobotTree | None = None,
+                capsules: bool = False) -> str:
     """The robot as URDF: the torso is the root link (a floating base is added by the
-    loader, e.g. Pinocchio's JointModelFreeFlyer); welded bodies are fixed joints."""
-    tree = build_tree(params)
+    loader, e.g. Pinocchio's JointModelFreeFlyer); welded bodies are fixed joints.
+    `tree`: the kinematic tree of `params` (built when None), e.g. with a shifted CoM;
+    `capsules`: write capsules as PyBullet's `<capsule>` element, which standard URDF
+    lacks (without it a capsule is the cylinder of its full length)."""
+    tree = tree or build_tree(params)
     inertials = _inertials(tree)
     robot = ET.Element("robot", name="bhr_w")
     for b in tree.bodies:
         assert inertials[b.name].mass_kg > 0, f"massless URDF link {b.name}"
-        _link(robot, b, inertials[b.name])
+        _link(robot, b, inertials[b.name], capsules)
         if b.parent is None:
             continue
         kind = "fixed" if b.joint is None else (

@@ -178,3 +178,12 @@ def describe_error(error: ErrorDetails) -> tuple[str, str]:
         return _key_path(loc), fixed[kind]
     message = error["msg"]
     return _key_path(loc), message[:1].lower() + message[1:]
+
+
+def scenario_yaml(scenario: Scenario) -> str:
+    """The scenario as a YAML file the loader reads back to an equal scenario (name and
+    source are not keys: they come from the file's name and path)."""
+    data = scenario.model_dump(mode="json", exclude={"name", "source"}, exclude_none=True)
+    # Flow style for the innermost lists and mappings; no line wrapping of descriptions.
+    return yaml.safe_dump(data, sort_keys=False, allow_unicode=True, default_flow_style=None,
+                          width=10**6)

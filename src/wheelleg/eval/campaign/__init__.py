@@ -17,7 +17,6 @@ from wheelleg.eval.campaign.draw import (
     Trial,
     draw_scenario,
     make_trials,
-    scenario_yaml,
     trial_seeds,
 )
 from wheelleg.eval.campaign.run import CampaignResult, run_campaign
@@ -38,5 +37,5 @@ __all__ = [
     "DEFAULT_SPEC_YAML", "CampaignError", "CampaignResult", "InvalidDraw", "PerturbationSpec",
     "PushSpec", "RandomizationSpec", "SensorSpec", "Trial", "default_spec", "draw_scenario",
     "load_spec", "make_trials", "pin_blas", "run_campaign", "run_trial", "run_trial_shipped",
-    "scenario_yaml", "trial_seeds", "wilson_interval",
+    "trial_seeds", "wilson_interval",
 ]

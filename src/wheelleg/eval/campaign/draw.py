@@ -15,11 +15,10 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 from pydantic import BaseModel, ValidationError
 
 from wheelleg.eval.campaign.spec import CampaignError, PushSpec, RandomizationSpec
-from wheelleg.scenarios.loader import describe_error, load_scenario
+from wheelleg.scenarios.loader import describe_error, load_scenario, scenario_yaml
 from wheelleg.scenarios.schema import Scenario
 
 
@@ -136,15 +135,6 @@ def make_trials(scenario: Scenario, spec: RandomizationSpec, n: int, seed: int) 
             raise CampaignError(f"trial {k}: the drawn scenario is invalid: {e}") from None
         trials.append(Trial(k, run_seed, columns, drawn))
     return trials
-
-
-def scenario_yaml(scenario: Scenario) -> str:
-    """The scenario as a YAML file the loader reads back to an equal scenario (name and
-    source are not keys: they come from the file's name and path)."""
-    data = scenario.model_dump(mode="json", exclude={"name", "source"}, exclude_none=True)
-    # Flow style for the innermost lists and mappings; no line wrapping of descriptions.
-    return yaml.safe_dump(data, sort_keys=False, allow_unicode=True, default_flow_style=None,
-                          width=10**6)
 
 
 def write_trial_scenario(trial: Trial, trial_dir: Path, campaign_seed: int) -> Path:

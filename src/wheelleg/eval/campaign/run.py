@@ -19,6 +19,7 @@ from wheelleg.eval.campaign.spec import CampaignError, RandomizationSpec, defaul
 from wheelleg.eval.campaign.stats import scalar_metrics, summary, table
 from wheelleg.eval.campaign.workers import run_local, run_ray
 from wheelleg.scenarios.schema import Scenario
+from wheelleg.sim.engines import engine_problem
 
 
 @dataclass
@@ -62,12 +63,16 @@ def run_campaign(scenario: Scenario, trials: int, out_dir: Path,
                  spec: RandomizationSpec | None = None, seed: int | None = None,
                  backend: Literal["local", "ray"] = "local", workers: int | None = None,
                  address: str | None = None, keep_telemetry: bool = False,
-                 progress: bool = True) -> CampaignResult:
+                 progress: bool = True, engine: str = "mujoco") -> CampaignResult:
     """Runs `trials` randomized trials of `scenario` and writes the campaign folder
     `out_dir` (docs/campaigns.md). `seed` defaults to the scenario's; `workers` to
-    the CPU count (local) or the cluster's CPUs (Ray). Raises CampaignError, before
-    writing anything, when an option is bad or a draw is invalid."""
+    the CPU count (local) or the cluster's CPUs (Ray); every trial on the physics
+    `engine`. Raises CampaignError, before writing anything, when an option is bad or
+    a draw is invalid."""
     _check_options(trials, out_dir, backend, workers, address)
+    problem = engine_problem(engine, scenario)
+    if problem is not None:
+        raise CampaignError(problem)
     seed = scenario.seed if seed is None else seed
     if seed < 0:
         raise CampaignError(f"--seed: must be at least 0, got {seed}")
@@ -81,17 +86,19 @@ def run_campaign(scenario: Scenario, trials: int, out_dir: Path,
     with tqdm(total=trials, desc=scenario.name, unit="trial", disable=not progress) as bar:
         if backend == "local":
             n_workers = workers or os.cpu_count() or 1
-            results, interrupted = run_local(drawn, dirs, n_workers, keep_telemetry, bar)
+            results, interrupted = run_local(drawn, dirs, n_workers, keep_telemetry, engine,
+                                             bar)
         else:
             n_workers = workers
-            results, interrupted = run_ray(drawn, dirs, workers, address, keep_telemetry, bar)
+            results, interrupted = run_ray(drawn, dirs, workers, address, keep_telemetry,
+                                           engine, bar)
     wall = time.perf_counter() - wall0
 
     rows = [{"trial": t.index, "seed": t.seed, **t.draw, **scalar_metrics(results[t.index])}
             for t in drawn if t.index in results]
     if rows:
         pq.write_table(table(rows), out_dir / "trials.parquet")
-    info = {"campaign_seed": seed, "trials": trials, "backend": backend,
+    info = {"campaign_seed": seed, "trials": trials, "backend": backend, "engine": engine,
             "address": address, "workers": n_workers, "interrupted": interrupted,
             "wall_time_s": wall, "trials_per_min": 60.0 * len(rows) / wall,
             "spec": spec.model_dump(mode="json")}

@@ -42,9 +42,10 @@ def scalar_metrics(metrics: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
-def reproduce_command(path: Path, seed: int) -> str:
-    """The one line that re-runs a trial from its scenario file."""
-    return f"wheelleg run {path.resolve()} --seed {seed}"
+def reproduce_command(path: Path, seed: int, engine: str = "mujoco") -> str:
+    """The one line that re-runs a trial from its scenario file (on `engine`)."""
+    on = "" if engine == "mujoco" else f" --engine {engine}"
+    return f"wheelleg run {path.resolve()} --seed {seed}{on}"
 
 
 def table(rows: list[dict[str, Any]]) -> pa.Table:
@@ -84,7 +85,8 @@ def summary(scenario: Scenario, trials: list[Trial], rows: list[dict[str, Any]],
                  "failed": r.get("error") or r.get("failed_expectations")
                  or ("incomplete" if not r["completed"] else ""),
                  "run_dir": str(paths[r["trial"]].parent.resolve()),
-                 "reproduce": reproduce_command(paths[r["trial"]], r["seed"])}
+                 "reproduce": reproduce_command(paths[r["trial"]], r["seed"],
+                                                info.get("engine", "mujoco"))}
                 for r in rows if not r["success"]]
     return {
         "scenario": scenario.name,

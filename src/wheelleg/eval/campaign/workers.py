@@ -67,26 +67,27 @@ def _blas_env() -> Iterator[None]:
                 os.environ[var] = value
 
 
-def run_trial(scenario: Scenario, out_dir: Path, keep_telemetry: bool) -> dict[str, Any]:
-    """Runs one trial into `out_dir` (plots off) and returns its metrics. The telemetry
-    of a successful trial is deleted unless `keep_telemetry`: the trial's scenario
-    file reproduces it."""
+def run_trial(scenario: Scenario, out_dir: Path, keep_telemetry: bool,
+              engine: str = "mujoco") -> dict[str, Any]:
+    """Runs one trial into `out_dir` (plots off) on the physics `engine` and returns its
+    metrics. The telemetry of a successful trial is deleted unless `keep_telemetry`:
+    the trial's scenario file reproduces it."""
     # No progress line: the campaign's own bar is the terminal's.
-    result = run_scenario(scenario, out_dir, plots=False, progress=False)
+    result = run_scenario(scenario, out_dir, plots=False, progress=False, engine=engine)
     if not keep_telemetry and result.exit_code == 0:
         shutil.rmtree(out_dir / "telemetry.parquet", ignore_errors=True)
     return result.metrics
 
 
-def run_trial_shipped(scenario: Scenario,
-                      keep_telemetry: bool) -> tuple[dict[str, Any], dict[str, bytes]]:
+def run_trial_shipped(scenario: Scenario, keep_telemetry: bool,
+                      engine: str = "mujoco") -> tuple[dict[str, Any], dict[str, bytes]]:
     """`run_trial` in a temporary folder, returning its metrics and the files of its
     run folder ({relative path: content}): a Ray worker on another machine does not
     share the driver's disk."""
     pin_blas()
     with tempfile.TemporaryDirectory(prefix="wheelleg-trial-") as tmp:
         root = Path(tmp)
-        metrics = run_trial(scenario, root, keep_telemetry)
+        metrics = run_trial(scenario, root, keep_telemetry, engine)
         files = {p.relative_to(root).as_posix(): p.read_bytes()
                  for p in sorted(root.rglob("*")) if p.is_file()}
     return metrics, files
@@ -100,14 +101,14 @@ def _crashed(exc: BaseException) -> dict[str, Any]:
 
 
 def run_local(trials: list[Trial], dirs: list[Path], workers: int, keep_telemetry: bool,
-              bar: tqdm) -> Results:
+              engine: str, bar: tqdm) -> Results:
     """The trials on a pool of `workers` local processes, each into its folder."""
     results: dict[int, dict[str, Any]] = {}
     context = multiprocessing.get_context("spawn")  # fork would copy the driver's threads
     with _blas_env(), ProcessPoolExecutor(max_workers=workers, mp_context=context,
                                           initializer=_init_local_worker) as pool:
         futures: dict[Future, Trial] = {
-            pool.submit(run_trial, t.scenario, d, keep_telemetry): t
+            pool.submit(run_trial, t.scenario, d, keep_telemetry, engine): t
             for t, d in zip(trials, dirs, strict=True)}
         try:
             for future in as_completed(futures):
@@ -125,7 +126,7 @@ def run_local(trials: list[Trial], dirs: list[Path], workers: int, keep_telemetr
 
 
 def run_ray(trials: list[Trial], dirs: list[Path], workers: int | None, address: str | None,
-            keep_telemetry: bool, bar: tqdm) -> Results:
+            keep_telemetry: bool, engine: str, bar: tqdm) -> Results:
     """The trials as Ray tasks, at most `workers` at once (default: the cluster's
     CPUs), each run folder shipped back into its folder."""
     import ray
@@ -145,7 +146,7 @@ def run_ray(trials: list[Trial], dirs: list[Path], workers: int | None, address:
         while queue or pending:
             while queue and len(pending) < limit:
                 k = queue.pop(0)
-                pending[task.remote(trials[k].scenario, keep_telemetry)] = k
+                pending[task.remote(trials[k].scenario, keep_telemetry, engine)] = k
             done, _ = ray.wait(list(pending), num_returns=1)
             k = pending.pop(done[0])
             try:
