@@ -11,7 +11,7 @@ DEMO ?= mission
 $(BIN)/wheelleg: pyproject.toml
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet -e ".[dev,ray,export,gym]"
+	$(BIN)/python -m pip install --quiet -e ".[dev,ray,export,gym,pybullet]"
 	touch $@
 
 demo: $(BIN)/wheelleg

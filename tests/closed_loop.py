@@ -22,13 +22,13 @@ from wheelleg.sim.simulation import Simulation
 
 def closed_loop(scenario: Scenario, seconds: float | None = None,
                 telemetry: Path | None = None, after_step: tuple[Hook, ...] = (),
-                after_command: tuple[Hook, ...] = ()
+                after_command: tuple[Hook, ...] = (), engine: str = "mujoco"
                 ) -> tuple[RunLoop, dict[str, np.ndarray] | None]:
-    """Run `scenario` for `seconds` (its duration when None), writing the telemetry to
-    `telemetry` when given, with the given hooks (`after_command` ones after the
-    telemetry's); the loop (its robot, supervisor and `EventList` of events) and the
-    telemetry read back. The loop must not stop early."""
-    loop = prepare(scenario, events=EventList())
+    """Run `scenario` for `seconds` (its duration when None) on the physics `engine`,
+    writing the telemetry to `telemetry` when given, with the given hooks
+    (`after_command` ones after the telemetry's); the loop (its robot, supervisor and
+    `EventList` of events) and the telemetry read back. The loop must not stop early."""
+    loop = prepare(scenario, events=EventList(), engine=engine)
     writer = None
     if telemetry is not None:
         writer = TelemetryWriter(telemetry, loop.robot.truth())

@@ -23,12 +23,13 @@ seizes joints by MuJoCo's equality constraints.
 from __future__ import annotations
 
 import os
+import sys
 import tempfile
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import replace
 
 import numpy as np
-import pybullet
-from pybullet_utils.bullet_client import BulletClient
 
 from wheelleg.control.events import Event, EventList, EventSink
 from wheelleg.control.types import Command, Observation
@@ -64,6 +65,34 @@ from wheelleg.sim.truth_columns import (
 )
 
 ENGINE = "pybullet"
+
+
+@contextmanager
+def _silent() -> Iterator[None]:
+    """Standard output and error closed at the file descriptor: PyBullet's C code
+    prints its build time on import and `argv[0]=` on connecting, into a run's or a
+    campaign's output."""
+    sys.stdout.flush()
+    sys.stderr.flush()
+    saved = os.dup(1), os.dup(2)
+    with open(os.devnull, "w") as null:
+        os.dup2(null.fileno(), 1)
+        os.dup2(null.fileno(), 2)
+    try:
+        yield
+    finally:
+        for fd, copy in enumerate(saved, start=1):
+            os.dup2(copy, fd)
+            os.close(copy)
+
+
+def _connect():
+    """PyBullet's module and a physics server of this process's own, quietly."""
+    with _silent():
+        import pybullet
+        from pybullet_utils.bullet_client import BulletClient
+
+        return pybullet, BulletClient(connection_mode=pybullet.DIRECT)
 _GROUP = {g: k for k, g in enumerate(CONTACT_GROUPS)}
 _FEET_ROLES = ("wheel", "wrist_wheel", "knee")
 """Shapes a robot at rest stands on (`place` lowers the lowest of them onto the floor)."""
@@ -101,7 +130,8 @@ class PybulletSimulation(Robot):
         self.rng = np.random.default_rng(scenario.seed if seed is None else seed)
         self.dt_s = TIMESTEP_S
         self.tree = tree = _with_com_offset(build_tree(p), scenario.robot.perturbation.com_offset_m)
-        self.bullet = b = BulletClient(connection_mode=pybullet.DIRECT)
+        self.pb, self.bullet = _connect()
+        b = self.bullet
         b.setGravity(0.0, 0.0, -GRAVITY_MPS2)
         b.setPhysicsEngineParameter(fixedTimeStep=self.dt_s, numSubSteps=0,
                                     deterministicOverlappingPairs=1)
@@ -109,9 +139,9 @@ class PybulletSimulation(Robot):
             path = os.path.join(tmp, "bhr_w.urdf")
             with open(path, "w", encoding="utf-8") as f:
                 f.write(urdf_string(p, tree, capsules=True))
-            self.robot = b.loadURDF(path, flags=(pybullet.URDF_USE_INERTIA_FROM_FILE
-                                                 | pybullet.URDF_USE_IMPLICIT_CYLINDER
-                                                 | pybullet.URDF_MAINTAIN_LINK_ORDER))
+            self.robot = b.loadURDF(path, flags=(self.pb.URDF_USE_INERTIA_FROM_FILE
+                                                 | self.pb.URDF_USE_IMPLICIT_CYLINDER
+                                                 | self.pb.URDF_MAINTAIN_LINK_ORDER))
         n_links = b.getNumJoints(self.robot)
         self.link = {b.getJointInfo(self.robot, j)[12].decode(): j for j in range(n_links)}
         self.link[ROOT] = -1
@@ -124,7 +154,7 @@ class PybulletSimulation(Robot):
         # Joints are free but for their URDF damping: no default velocity motors, and
         # none of PyBullet's default link damping (MuJoCo has neither).
         every = list(range(n_links))
-        b.setJointMotorControlArray(self.robot, every, pybullet.VELOCITY_CONTROL,
+        b.setJointMotorControlArray(self.robot, every, self.pb.VELOCITY_CONTROL,
                                     forces=[0.0] * n_links)
         mu = scenario.world.ground.friction
         c = p.contact
@@ -163,13 +193,13 @@ class PybulletSimulation(Robot):
 
     def _build_world(self) -> None:
         b = self.bullet
-        plane = b.createCollisionShape(pybullet.GEOM_PLANE)
+        plane = b.createCollisionShape(self.pb.GEOM_PLANE)
         self.floor = b.createMultiBody(0.0, plane)
         self.world_names = {self.floor: "floor"}
         """Name of each world body, for the contact events."""
         self.tunnel_bodies: set[int] = set()
         for box in world_boxes(self.scenario.world):
-            shape = b.createCollisionShape(pybullet.GEOM_BOX, halfExtents=box.half_m)
+            shape = b.createCollisionShape(self.pb.GEOM_BOX, halfExtents=box.half_m)
             body = b.createMultiBody(0.0, shape, basePosition=box.centre_m,
                                      baseOrientation=xyzw(box.quat).tolist())
             self.world_names[body] = box.name
@@ -301,7 +331,7 @@ class PybulletSimulation(Robot):
     def apply(self, cmd: Command) -> None:
         """Send a command to the drives; they act on their own (undelayed) encoders."""
         self.tau = self.drives.torques(cmd, self.q, self.dq)
-        self.bullet.setJointMotorControlArray(self.robot, self.joints, pybullet.TORQUE_CONTROL,
+        self.bullet.setJointMotorControlArray(self.robot, self.joints, self.pb.TORQUE_CONTROL,
                                               forces=self.tau.tolist())
 
     def step(self) -> None:
@@ -333,7 +363,7 @@ class PybulletSimulation(Robot):
                     pos, R = np.asarray(s[4]), quat_matrix(wxyz(s[5]))
                 point = pos + R @ np.asarray(push.point_m)
                 self.bullet.applyExternalForce(self.robot, link, list(push.force_n),
-                                               point.tolist(), pybullet.WORLD_FRAME)
+                                               point.tolist(), self.pb.WORLD_FRAME)
 
     def _contacts(self) -> None:
         """Count this step's contacts by group, the knee pads' ground force, and name
