@@ -14,25 +14,17 @@ from scipy.spatial import ConvexHull
 
 from closed_loop import one_controller_loop
 from reference_fk import com_and_mass, lowest, origin, pitch, pose, world_transforms
-from wheelleg.control.motion_library import (
-    CRAWL_TO_KNEEL,
-    KNEE,
-    WHEEL,
-    WRIST,
-    Kinematics,
-    MotionConfig,
-    MotionPlayer,
-    min_jerk,
-    motion,
-    plan,
-    support_margin,
-)
+from wheelleg.control.motion_library import CRAWL_TO_KNEEL, motion
+from wheelleg.control.motion_plan import KNEE, WHEEL, WRIST, Kinematics, MotionConfig, plan
+from wheelleg.control.motion_player import MotionPlayer
+from wheelleg.control.time_law import min_jerk
 from wheelleg.control.types import Mode
 from wheelleg.eval.metrics import FOOT_CONTACT_Z_M, support_margins
 from wheelleg.eval.runner import run_scenario
 from wheelleg.models.crawl_kinematics import crawl_posture
 from wheelleg.models.kneel import kneel_target, stable_region
 from wheelleg.models.reachability import Unreachable
+from wheelleg.models.support import support_margin
 from wheelleg.models.three_link import body_poses, lowest_points
 from wheelleg.robot.joints import ACTUATED, INDEX, WHEELS
 from wheelleg.robot.params import DEFAULT

@@ -14,9 +14,9 @@ import pytest
 import yaml
 
 from wheelleg.cli import main
-from wheelleg.eval.records import COMMAND_COLUMNS, OBSERVATION_COLUMNS
+from wheelleg.eval.records import COMMAND_COLUMNS, OBSERVATION_COLUMNS, SCENARIO_FILE
 from wheelleg.eval.replay import REPORT_FILE
-from wheelleg.eval.runner import SCENARIO_FILE, run_scenario
+from wheelleg.eval.runner import run_scenario
 from wheelleg.eval.telemetry import read_telemetry
 from wheelleg.scenarios.schema import Scenario
 

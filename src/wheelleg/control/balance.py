@@ -26,8 +26,8 @@ from wheelleg.control.estimator import IDX, Estimator
 from wheelleg.control.events import Event, EventList, EventSink
 from wheelleg.control.joint_hold import joint_gains
 from wheelleg.control.lqr import DEFAULT_WEIGHTS, GainSchedule, LqrWeights
-from wheelleg.control.motion_library import min_jerk
 from wheelleg.control.posture import balanced_stance
+from wheelleg.control.time_law import min_jerk
 from wheelleg.control.types import Command, Observation, OperatorCommand
 from wheelleg.robot.dynamics import Dynamics
 from wheelleg.robot.joints import WHEELS

@@ -37,8 +37,8 @@ from wheelleg.control.balance import BalanceController
 from wheelleg.control.estimator import IDX, Estimator
 from wheelleg.control.events import Event, EventList, EventSink
 from wheelleg.control.joint_hold import joint_gains
-from wheelleg.control.motion_library import min_jerk
 from wheelleg.control.posture import knee_clearance, support_feet
+from wheelleg.control.time_law import min_jerk
 from wheelleg.control.types import Command, Observation, OperatorCommand
 from wheelleg.models.kneel import kneel_target
 from wheelleg.robot.joints import INDEX, N_ACTUATED, WHEELS

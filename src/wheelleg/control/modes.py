@@ -41,7 +41,9 @@ from wheelleg.control.events import EventSink
 from wheelleg.control.joint_hold import JointHold, Passive, SafeDamping
 from wheelleg.control.kneel import KneelConfig, KneelController
 from wheelleg.control.lqr import LqrWeights
-from wheelleg.control.motion_library import MotionConfig, MotionPlayer, motion
+from wheelleg.control.motion_library import motion
+from wheelleg.control.motion_plan import MotionConfig
+from wheelleg.control.motion_player import MotionPlayer
 from wheelleg.control.path_follower import CrawlPath
 from wheelleg.control.posture import support_feet
 from wheelleg.control.standup import StandupConfig, StandupController

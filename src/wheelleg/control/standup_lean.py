@@ -36,8 +36,8 @@ import numpy as np
 
 from wheelleg.control.estimator import IDX, Estimator
 from wheelleg.control.joint_hold import joint_gains
-from wheelleg.control.motion_library import min_jerk
 from wheelleg.control.posture import knee_clearance, support_feet
+from wheelleg.control.time_law import min_jerk
 from wheelleg.control.types import Command, Observation
 from wheelleg.robot.joints import INDEX, WHEELS
 from wheelleg.robot.params import GRAVITY_MPS2

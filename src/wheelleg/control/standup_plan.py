@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from wheelleg.control.motion_library import min_jerk
+from wheelleg.control.time_law import min_jerk
 from wheelleg.models.double_pendulum import DoublePendulum
 
 

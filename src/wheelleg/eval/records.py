@@ -1,4 +1,5 @@
-"""What the controller saw and what it sent, as telemetry columns, and back.
+"""What the controller saw and what it sent, as telemetry columns, and back; and the
+scenario the run was made of (`SCENARIO_FILE`).
 
 Each cycle the telemetry records the observation as delivered (with its noise, delay and
 injected faults), the operator's command and the command sent to the drives, into
@@ -15,6 +16,9 @@ import numpy as np
 from wheelleg.control.types import Command, Observation, OperatorCommand, Request
 from wheelleg.robot.joints import ACTUATED
 from wheelleg.robot.params import DEFAULT
+
+SCENARIO_FILE = "scenario.yaml"
+"""The scenario of a run, as run (every key resolved), in its run folder."""
 
 _XYZ = ("x", "y", "z")
 _ANKLE = tuple(f"{s}_{a}" for s in DEFAULT.sides for a in _XYZ)

@@ -29,11 +29,12 @@ from wheelleg.eval.records import (
     COMMAND_FIELDS,
     OBSERVATION_COLUMNS,
     OPERATOR_COLUMNS,
+    SCENARIO_FILE,
     command_row,
     observation,
     operator_command,
 )
-from wheelleg.eval.runner import SCENARIO_FILE, supervisor
+from wheelleg.eval.scenario_supervisor import supervisor
 from wheelleg.interface import Robot, RobotStopped
 from wheelleg.loop import RunLoop
 from wheelleg.robot.joints import ACTUATED

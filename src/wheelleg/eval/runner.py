@@ -15,9 +15,6 @@ from typing import Any
 import numpy as np
 
 from wheelleg.control.events import Event, EventList, EventSink
-from wheelleg.control.posture import initial_posture
-from wheelleg.control.supervisor import Supervisor
-from wheelleg.control.types import Mode
 from wheelleg.eval.balance_metrics import (
     height_metrics,
     model_height_metrics,
@@ -26,15 +23,14 @@ from wheelleg.eval.balance_metrics import (
 )
 from wheelleg.eval.kneel_metrics import kneel_metrics, motion_metrics
 from wheelleg.eval.metrics import generic_metrics, support_margins
+from wheelleg.eval.records import SCENARIO_FILE
+from wheelleg.eval.scenario_supervisor import start_posture, supervisor
 from wheelleg.eval.standup_metrics import liftoff_times, standup_metrics
 from wheelleg.eval.telemetry import TelemetryWriter, read_telemetry
 from wheelleg.eval.tunnel_metrics import tunnel_metrics
 from wheelleg.loop import Progress, Realtime, RunLoop, stop_on_signals
 from wheelleg.models.kneel import stable_region
 from wheelleg.operator.timeline import Timeline
-from wheelleg.planning.crawl_path import crawl_path
-from wheelleg.robot.dynamics import Dynamics
-from wheelleg.scenarios.controllers import configs
 from wheelleg.scenarios.loader import scenario_yaml
 from wheelleg.scenarios.schema import Scenario
 from wheelleg.sim.engines import make_robot
@@ -48,8 +44,6 @@ MOTION_REQUESTS = {"crawl_to_kneel", "kneel_to_crawl", "stand"}
 ARTIFACTS = ("metrics.json", "scenario.yaml", "telemetry.parquet", "events.jsonl", "plots",
              "video.mp4", "telemetry.rrd", "telemetry.mcap", "replay.json")
 """What a run (or `wheelleg export` or `wheelleg replay` from it) writes into its folder."""
-SCENARIO_FILE = "scenario.yaml"
-"""The scenario of a run, as run, in its run folder."""
 
 
 @dataclass
@@ -194,23 +188,6 @@ def prepare(scenario: Scenario, seed: int | None = None,
     sim.place(q0, pitch0 + radians(init.pitch_deg), init.x_m, init.y_m, radians(init.yaw_deg))
     return RunLoop(sim, supervisor(scenario, events, start),
                    Timeline(scenario.operator.timeline), events)
-
-
-def start_posture(scenario: Scenario) -> tuple[np.ndarray, float]:
-    """The joint angles [rad] and torso pitch [rad] the scenario's robot starts in."""
-    init = scenario.robot.initial
-    return initial_posture(init.pose, Dynamics(), init.com_height_m, init.torso_height_m)
-
-
-def supervisor(scenario: Scenario, events: EventSink,
-               start: tuple[np.ndarray, float] | None = None) -> Supervisor:
-    """The supervisor of `scenario` (`start`: its `start_posture`, computed when None),
-    in its start mode and pose, with its tuning and its crawl path: all that the
-    controllers know of the scenario."""
-    q0, pitch0 = start_posture(scenario) if start is None else start
-    init = scenario.robot.initial
-    return Supervisor(Mode(init.mode), init.pose, q0, pitch0, crawl_path=crawl_path(scenario),
-                      events=events, configs=configs(scenario.controllers))
 
 
 def _simulate(scenario: Scenario, out_dir: Path, seed: int, events: EventLog,
