@@ -49,14 +49,13 @@ def quat_rotate(q: Iterable[float], v: Iterable[float]) -> np.ndarray:
     return v + 2 * np.cross(u, np.cross(u, v) + w * v)
 
 
-def quat_matrix(q: Iterable[float]) -> np.ndarray:
-    """Rotation matrix (3, 3) of the unit quaternion `q` (w, x, y, z)."""
-    w, x, y, z = q
-    return np.array([
-        [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-        [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-        [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
-    ])
+def quat_matrix(q: np.ndarray | Iterable[float]) -> np.ndarray:
+    """Rotation matrices (..., 3, 3) of unit quaternions `q` (..., 4), (w, x, y, z)."""
+    w, x, y, z = np.moveaxis(np.asarray(q, dtype=float), -1, 0)
+    return np.stack((1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y),
+                     2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x),
+                     2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)),
+                    axis=-1).reshape(*np.shape(w), 3, 3)
 
 
 def axis_rotation(axis: Iterable[float], angle_rad: float) -> np.ndarray:

@@ -226,6 +226,9 @@ class PybulletSimulation(Robot):
             self._link_shapes.setdefault(link, []).append(i)
         self._feet = [i for i, r in enumerate(self.shape_roles) if r in _FEET_ROLES]
         self._links = sorted(set(self.link.values()) - {-1})
+        # Row of each shape's link in `frames` (the torso first, then the links in order).
+        self._shape_row = np.array([0 if k == -1 else 1 + self._links.index(k)
+                                    for k in self.shape_link])
 
     def place(self, q_act: np.ndarray, torso_pitch_rad: float, x_m: float = 0.0,
               y_m: float = 0.0, yaw_rad: float = 0.0) -> None:
@@ -291,31 +294,29 @@ class PybulletSimulation(Robot):
             ft[k, 0] = s[2][:3]
             ft[k, 1] = s[2][3:]
 
-    def shape_poses(self) -> np.ndarray:
-        """World pose of every robot collision shape now, (n, GEOM_ROW)."""
-        b = self.bullet
-        frames = {-1: (self.base_frame, self.base_R)}
-        for j, s in zip(self._links, b.getLinkStates(self.robot, self._links,
-                                                     computeForwardKinematics=True),
-                        strict=True):
-            frames[j] = (np.asarray(s[4]), quat_matrix(wxyz(s[5])))
-        out = np.empty((len(self.shape_link), GEOM_ROW))
-        for i, link in enumerate(self.shape_link):
-            pos, R = frames[link]
-            out[i, :3] = pos + R @ self.shape_pos[i]
-            out[i, 3:] = (R @ self.shape_rot[i]).ravel()
-        return out
+    def frames(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Every link's frame origin [m] and rotation, the torso's first ((L + 1, 3),
+        (L + 1, 3, 3)), and the robot's CoM [m] (3,), now."""
+        states = self.bullet.getLinkStates(self.robot, self._links,
+                                           computeForwardKinematics=True)
+        pos = np.array([self.base_frame, *(s[4] for s in states)])
+        quat = np.array([(0.0, 0.0, 0.0, 1.0), *(s[5] for s in states)])[:, [3, 0, 1, 2]]
+        R = quat_matrix(quat)
+        R[0] = self.base_R
+        coms = np.array([self.bullet.getBasePositionAndOrientation(self.robot)[0],
+                         *(s[0] for s in states)])
+        return pos, R, self._masses @ coms / self.total_mass_kg
 
-    def link_frames(self) -> tuple[dict[int, np.ndarray], np.ndarray]:
-        """Frame origin of every link by index (-1 the torso) [m], and the robot's CoM [m]."""
-        states = self.bullet.getLinkStates(self.robot, self._links, computeForwardKinematics=True)
-        frames = {-1: self.base_frame}
-        coms = [self.bullet.getBasePositionAndOrientation(self.robot)[0]]
-        for j, s in zip(self._links, states, strict=True):
-            frames[j] = np.asarray(s[4])
-            coms.append(s[0])
-        com = self._masses @ np.asarray(coms) / self.total_mass_kg
-        return frames, com
+    def shape_poses(self, frames: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+                    ) -> np.ndarray:
+        """World pose of every robot collision shape (from `frames`, read now when
+        None), (n, GEOM_ROW)."""
+        pos, R, _ = self.frames() if frames is None else frames
+        link = self._shape_row
+        out = np.empty((len(link), GEOM_ROW))
+        out[:, :3] = pos[link] + np.einsum("nij,nj->ni", R[link], self.shape_pos)
+        out[:, 3:] = np.matmul(R[link], self.shape_rot).reshape(-1, 9)
+        return out
 
     # -- the loop -------------------------------------------------------------------
 
@@ -444,7 +445,9 @@ class PybulletTruth(Truth):
     def __init__(self, sim: PybulletSimulation) -> None:
         self.sim = sim
         self.params = sim.params
-        self._bodies = [sim.link[name] for name in truth_bodies(sim.params)]
+        # Rows in `PybulletSimulation.frames` of the bodies the truth needs.
+        self._bodies = [0 if sim.link[name] == -1 else 1 + sim._links.index(sim.link[name])
+                        for name in truth_bodies(sim.params)]
         wheels = np.array([sim._masses[sim.link[f"{s}_wheel"] + 1] for s in sim.params.sides])
         self._derive = TruthColumns(sim.params, sim.dt_s, sim.total_mass_kg, wheels,
                                     sim.shape_set, sim.scenario.world.tunnels)
@@ -456,13 +459,12 @@ class PybulletTruth(Truth):
         r.quat[row] = sim.base_quat
         r.q[row] = sim.q
         r.dq[row] = sim.dq
-        frames, com = sim.link_frames()
-        for k, link in enumerate(self._bodies):
-            r.bodies[row, k] = frames[link]
-        r.com[row] = com
+        frames = sim.frames()
+        r.bodies[row] = frames[0][self._bodies]
+        r.com[row] = frames[2]
         r.contacts[row] = sim.contacts
         r.knee_force[row] = sim.knee_force_n
-        r.geoms[row] = sim.shape_poses()
+        r.geoms[row] = sim.shape_poses(frames)
 
     def columns(self, n: int) -> dict[str, np.ndarray]:
         return self._derive(self._rows.head(n))
