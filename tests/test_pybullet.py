@@ -13,6 +13,8 @@ pytest.importorskip("pybullet", reason="the pybullet package is not installed "
 from closed_loop import closed_loop
 from wheelleg.cli import main
 from wheelleg.control.events import EventList
+from wheelleg.eval.campaign import RandomizationSpec, run_campaign
+from wheelleg.eval.campaign.stats import reproduce_command
 from wheelleg.eval.metrics import generic_metrics
 from wheelleg.eval.runner import prepare
 from wheelleg.robot.params import DEFAULT
@@ -105,3 +107,23 @@ def test_what_pybullet_cannot_run_is_refused(tmp_path, capsys):
                  "--out", str(tmp_path / "b")]) == 2
     assert "--video" in capsys.readouterr().err
     assert not (tmp_path / "b").exists()
+
+
+def test_a_campaign_runs_its_trials_on_pybullet(tmp_path):
+    """Every trial on the chosen engine: the crawling posture held under drawn model
+    errors stays put on PyBullet too, and a failing trial's reproduce line would name
+    the engine."""
+    held = Scenario.model_validate({
+        "name": "held", "description": "crawl posture held", "duration_s": 0.3,
+        "robot": {"initial": {"mode": "hold", "pose": "crawl"}},
+        "expectations": [{"metric": "fell", "equals": False},
+                         {"metric": "drift_m", "max": 0.01}]})
+    spec = RandomizationSpec.model_validate({"perturbation": {"mass_scale": [0.95, 1.05],
+                                                              "friction_scale": [0.7, 1.3]}})
+    result = run_campaign(held, 2, tmp_path / "c", spec=spec, seed=1, workers=1,
+                          progress=False, engine="pybullet")
+    assert result.summary["engine"] == "pybullet" and result.summary["trials_run"] == 2
+    assert [r["engine"] for r in result.rows] == ["pybullet", "pybullet"]
+    assert all(r["success"] and r["drift_m"] < 0.01 for r in result.rows), result.rows
+    line = reproduce_command(tmp_path / "t.yaml", 3, "pybullet")
+    assert line.endswith("--seed 3 --engine pybullet")

@@ -87,12 +87,16 @@ def _silent() -> Iterator[None]:
 
 
 def _connect():
-    """PyBullet's module and a physics server of this process's own, quietly."""
+    """PyBullet's module and a physics server of this process's own, quietly (the
+    client disconnects it when it is collected: a campaign worker's trials do not pile
+    up servers)."""
     with _silent():
         import pybullet
         from pybullet_utils.bullet_client import BulletClient
 
         return pybullet, BulletClient(connection_mode=pybullet.DIRECT)
+
+
 _GROUP = {g: k for k, g in enumerate(CONTACT_GROUPS)}
 _FEET_ROLES = ("wheel", "wrist_wheel", "knee")
 """Shapes a robot at rest stands on (`place` lowers the lowest of them onto the floor)."""
@@ -433,10 +437,6 @@ class PybulletSimulation(Robot):
     def truth(self) -> Truth:
         """The door evaluation reads this simulation's ground truth through."""
         return PybulletTruth(self)
-
-    def close(self) -> None:
-        """Let PyBullet's physics server go."""
-        self.bullet.disconnect()
 
 
 class PybulletTruth(Truth):
