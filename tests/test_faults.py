@@ -18,6 +18,7 @@ from wheelleg.control.events import Event
 from wheelleg.control.posture import tilt_rad
 from wheelleg.control.supervisor import IMU_TIMEOUT_S, TIP_OVER_RAD, Supervisor
 from wheelleg.control.types import Command, Mode
+from wheelleg.eval.records import OPERATOR_COLUMNS
 from wheelleg.eval.runner import run_scenario
 from wheelleg.eval.telemetry import read_telemetry
 from wheelleg.loop import RunLoop
@@ -274,7 +275,9 @@ def test_balance_rides_out_a_knee_at_a_quarter_of_its_torque(tmp_path: Path) -> 
     result = run_scenario(load_scenario("fault_weak_knee"), tmp_path, plots=False)
     assert result.metrics["success"], result.metrics["expectations"]
     tel = read_telemetry(tmp_path / "telemetry.parquet")
-    numeric = [k for k, v in tel.items() if np.issubdtype(v.dtype, np.floating)]
+    # The operator's setpoints it never gave are recorded as NaN: the rest is finite.
+    numeric = [k for k, v in tel.items() if np.issubdtype(v.dtype, np.floating)
+               and k not in OPERATOR_COLUMNS]
     assert all(np.isfinite(tel[k]).all() for k in numeric)
     weak, healthy = np.abs(tel["tau_left_knee"]), np.abs(tel["tau_right_knee"])
     faulted = tel["time_s"] >= 0.5
