@@ -21,7 +21,7 @@ import gymnasium as gym
 
 import wheelleg.envs
 from wheelleg.envs import BaselinePolicy
-from wheelleg.eval.campaign import scenario_yaml
+from wheelleg.scenarios.loader import scenario_yaml
 
 
 def main(argv: list[str] | None = None) -> dict[str, Any]:

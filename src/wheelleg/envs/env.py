@@ -100,7 +100,7 @@ class WheellegEnv(gym.Env):
         """Episodes begun (by `reset`)."""
         self.scenario: Scenario | None = None
         """This episode's scenario, every draw resolved (a file of it, written with
-        `eval.campaign.scenario_yaml`, re-runs the episode under the baseline)."""
+        `scenarios.loader.scenario_yaml`, re-runs the episode under the baseline)."""
         self.events = EventList()
         """This episode's events (the run log's), in order."""
         self.sim: Simulation | None = None
