@@ -31,7 +31,7 @@ import numpy as np
 from wheelleg.control.balance import BalanceController
 from wheelleg.control.estimator import IDX, Estimator
 from wheelleg.control.events import Event, EventList, EventSink
-from wheelleg.control.posture import balanced_stance, knee_clearance, pitch_quat
+from wheelleg.control.posture import balanced_stance, knee_clearance
 from wheelleg.control.standup_catch import Catch, CatchConfig
 from wheelleg.control.standup_lean import Lean, LeanConfig
 from wheelleg.control.types import Command, Observation, OperatorCommand
@@ -39,6 +39,7 @@ from wheelleg.models.double_pendulum import DoublePendulum
 from wheelleg.models.kneel import kneel_target
 from wheelleg.robot.dynamics import Dynamics
 from wheelleg.robot.joints import INDEX
+from wheelleg.robot.rotations import pitch_quat
 
 PHASES = ("lean", "catch", "balanced", "failed")
 """The phases, in order; `failed` ends a stand-up that did not make it."""

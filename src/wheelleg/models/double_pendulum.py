@@ -27,7 +27,8 @@ Coordinates, in the wheel-axis frame Sigma_w (x forward, z up, origin the axle m
 - q_w [rad]: the wheel joint angle (both wheels alike, the encoder: the wheel against the
   calf). The wheels' absolute pitch is q1 + q_w, and the axle advances R_w (dq1 + dq_w).
 A link vector r (CoM, hip) is fixed in its link's frame; in Sigma_w it is Rot(pitch) r,
-Rot(phi) acting on (x, z) as [[cos, sin], [-sin, cos]] (a pitch tips +z toward +x).
+Rot(phi) acting on (x, z) as [[cos, sin], [-sin, cos]] (a pitch tips +z toward +x;
+`robot.rotations.pitch_rotation_xz`).
 
 (28), D(q) qdd + C(q, qd) qd + G(q) = S_r tau, follows from the Lagrangian T - V of the
 links by Euler-Lagrange: each link's CoM velocity from the Jacobians below and its spin
@@ -45,6 +46,7 @@ import numpy as np
 
 from wheelleg.robot.dynamics import Dynamics
 from wheelleg.robot.params import GRAVITY_MPS2
+from wheelleg.robot.rotations import pitch_in_frame, pitch_rotation_xz
 
 HIP_SIGN = -1.0
 """d theta2 / d q2: a positive hip pitch turns the thighs back against the torso, so with
@@ -54,20 +56,6 @@ S_R = np.diag([0.0, 1.0, 1.0])
 at the contact is not."""
 LOCKED = np.array([[1.0, 0.0], [0.0, 1.0], [0.0, 0.0]])
 """dq = LOCKED [dq1, dq2]: the wheels held against the calves, the paper's (28)."""
-
-
-def rot(phi_rad: float) -> np.ndarray:
-    """Rot(phi) acting on (x, z) vectors (module docstring), (2, 2)."""
-    c, s = cos(phi_rad), sin(phi_rad)
-    return np.array(((c, s), (-s, c)))
-
-
-def pitch_in_wheel_frame(R_w: np.ndarray, rotation: np.ndarray) -> float:
-    """Pitch [rad] in Sigma_w of a body whose +z axis is `rotation[:, 2]` (world-from-body
-    rotation, (3, 3)), given Sigma_w's orientation `R_w` (3, 3): the angle of that axis
-    from the vertical, positive toward +x."""
-    z = R_w.T @ rotation[:, 2]
-    return atan2(float(z[0]), float(z[2]))
 
 
 @dataclass(frozen=True, eq=False)
@@ -110,11 +98,11 @@ class DoublePendulum:
         R_w = dyn.R_w
         model, oMi = dyn.model, dyn.data.oMi
         ids = {name: model.getJointId(name) for name in model.names}
-        q1 = float(np.mean([pitch_in_wheel_frame(R_w, oMi[ids[f"{s}_knee"]].rotation)
+        q1 = float(np.mean([pitch_in_frame(R_w, oMi[ids[f"{s}_knee"]].rotation)
                             for s in sides]))
         q2, qw = (float(np.mean([dyn.q[model.idx_qs[ids[f"{s}_{j}"]]] for s in sides]))
                   for j in ("hip_pitch", "wheel"))
-        theta2 = pitch_in_wheel_frame(R_w, oMi[ids["root"]].rotation)
+        theta2 = pitch_in_frame(R_w, oMi[ids["root"]].rotation)
         hip = np.mean([dyn.frame_position(f"{s}_thigh")[[0, 2]] for s in sides], axis=0)
         hips = [f"{s}_hip_pitch" for s in sides]
         legs = dyn.subtree_inertia(hips)
@@ -129,7 +117,7 @@ class DoublePendulum:
         m2, c2, I2 = lumped(upper)
         # The wheels' inertia about their own axle spins with the wheels, not the calves.
         Iw = float(sum(model.inertias[ids[f"{s}_wheel"]].inertia[1, 1] for s in sides))
-        R1, R2 = rot(q1), rot(theta2)
+        R1, R2 = pitch_rotation_xz(q1), pitch_rotation_xz(theta2)
         armature = float(sum(model.armature[model.idx_vs[ids[n]]] for n in hips))
         pendulum = cls(m1_kg=m1, m2_kg=m2, I1_kgm2=I1 - Iw, I2_kgm2=I2, Iw_kgm2=Iw,
                        r1_m=R1.T @ c1, hip_m=R1.T @ hip, r2_m=R2.T @ (c2 - hip),
@@ -165,9 +153,9 @@ class DoublePendulum:
     def points(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Link 1's CoM, the hip and link 2's CoM from the axle midpoint, Sigma_w (x, z)
         [m], each (2,)."""
-        R1 = rot(q[0])
+        R1 = pitch_rotation_xz(q[0])
         hip = R1 @ self.hip_m
-        return R1 @ self.r1_m, hip, hip + rot(self.theta2(q)) @ self.r2_m
+        return R1 @ self.r1_m, hip, hip + pitch_rotation_xz(self.theta2(q)) @ self.r2_m
 
     def com(self, q: np.ndarray) -> np.ndarray:
         """The CoM of both links from the axle midpoint, Sigma_w (x, z) [m], (2,). The

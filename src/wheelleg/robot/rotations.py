@@ -9,7 +9,7 @@ x); a quaternion turns a body's vectors into the world's.
 from __future__ import annotations
 
 from collections.abc import Iterable
-from math import cos, sin
+from math import atan2, cos, sin
 
 import numpy as np
 
@@ -63,6 +63,21 @@ def axis_rotation(axis: Iterable[float], angle_rad: float) -> np.ndarray:
     k = np.asarray(tuple(axis), dtype=float)
     K = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
     return np.eye(3) + np.sin(angle_rad) * K + (1.0 - np.cos(angle_rad)) * (K @ K)
+
+
+def pitch_rotation_xz(pitch_rad: float) -> np.ndarray:
+    """The (x, z) block (2, 2) of a pitch `pitch_rad` [rad] about y, acting on (x, z)
+    vectors: [[cos, sin], [-sin, cos]] (a pitch tips +z toward +x)."""
+    c, s = cos(pitch_rad), sin(pitch_rad)
+    return np.array(((c, s), (-s, c)))
+
+
+def pitch_in_frame(R_frame: np.ndarray, rotation: np.ndarray) -> float:
+    """Pitch [rad], in a frame of orientation `R_frame` (3, 3), of a body whose +z axis is
+    `rotation[:, 2]` (world-from-body rotation, (3, 3)): the angle of that axis from the
+    frame's z, positive toward its +x."""
+    z = R_frame.T @ rotation[:, 2]
+    return atan2(float(z[0]), float(z[2]))
 
 
 def quat_to_rpy(q: np.ndarray) -> np.ndarray:
