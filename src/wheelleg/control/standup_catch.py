@@ -53,10 +53,11 @@ _PHI_DOT = (IDX["phi_dot_left_radps"], IDX["phi_dot_right_radps"])
 
 
 class PendulumState:
-    """q = [q1, q2, q_w] [rad] and their rates [rad/s] of (28) from the estimate (this
-    cycle's `Estimator.update`): both sides' means. The legs' pitch q1 is the wheels'
-    absolute angle less the wheel encoders (the estimator adds the calves' pitch to
-    them), the rates likewise, through the estimator's filtered joint rates."""
+    """q = [q1, q2, q_w] [rad] and their rates [rad/s] of (28) from the estimate (this cycle's
+    `wheelleg.control.estimator.Estimator.update`): both sides' means. The legs' pitch
+    q1 is the wheels' absolute angle less the wheel encoders (the estimator adds the
+    calves' pitch to them), the rates likewise, through the estimator's filtered joint
+    rates."""
 
     def __init__(self, estimator: Estimator) -> None:
         self.estimator = estimator

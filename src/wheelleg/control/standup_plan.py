@@ -4,8 +4,9 @@ re-planned online.
 
 From the knees' lift-off the hips follow a quintic to the balance mode's lowest stance
 (knees as kneeling, torso upright). The legs' reference is the mechanical median of the
-hip angle (the CoM straight above the axle, `DoublePendulum.median_q1`), with its rate
-and acceleration along the path, and the wheels' reference acceleration is the one (28)
+hip angle (the CoM straight above the axle,
+`wheelleg.models.double_pendulum.DoublePendulum.median_q1`), with its rate and
+acceleration along the path, and the wheels' reference acceleration is the one (28)
 then asks of them, its unactuated row solved for the wheel, integrated: a plan the
 model can follow with the CoM on the median all along. The plan's clock runs at a rate
 the stand-up sets between 0 (the posture waits) and 1, from how far the CoM is predicted

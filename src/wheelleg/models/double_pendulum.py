@@ -28,7 +28,7 @@ Coordinates, in the wheel-axis frame Sigma_w (x forward, z up, origin the axle m
   calf). The wheels' absolute pitch is q1 + q_w, and the axle advances R_w (dq1 + dq_w).
 A link vector r (CoM, hip) is fixed in its link's frame; in Sigma_w it is Rot(pitch) r,
 Rot(phi) acting on (x, z) as [[cos, sin], [-sin, cos]] (a pitch tips +z toward +x;
-`robot.rotations.pitch_rotation_xz`).
+`wheelleg.robot.rotations.pitch_rotation_xz`).
 
 (28), D(q) qdd + C(q, qd) qd + G(q) = S_r tau, follows from the Lagrangian T - V of the
 links by Euler-Lagrange: each link's CoM velocity from the Jacobians below and its spin
