@@ -17,8 +17,10 @@ $(BIN)/wheelleg: pyproject.toml
 demo: $(BIN)/wheelleg
 	MUJOCO_GL=egl $(BIN)/wheelleg run $(DEMO) --out runs/$(DEMO)
 
-test: $(BIN)/wheelleg
+lint: $(BIN)/wheelleg
 	$(BIN)/ruff check src tests benchmarks docs examples
+
+test: lint
 	$(BIN)/python docs/build_api.py --check
 	$(BIN)/python -m pytest
 
