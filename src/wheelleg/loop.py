@@ -125,6 +125,7 @@ class Progress:
         self.every_s = every_s
         self.bar = tqdm(total=round(duration_s, 3), desc="run", unit="s", file=stream,
                         disable=not show, delay=delay_s, leave=False, dynamic_ncols=True,
+                        mininterval=0.0,  # the hook throttles by simulated time itself
                         bar_format="{desc}: {percentage:3.0f}%|{bar}| {n:.1f}/{total:.1f} s "
                                    "simulated [{elapsed}<{remaining}{postfix}]")
         self._next_s = every_s
@@ -135,7 +136,7 @@ class Progress:
         t = loop.robot.time_s
         if self._t0 is None:
             self._t0 = t - loop.robot.dt_s
-        if t < self._next_s:
+        if t < self._next_s - 0.5 * loop.robot.dt_s:  # summed steps drift by ulps
             return
         self._next_s = t + self.every_s
         wall = time.perf_counter() - self._wall0
