@@ -69,7 +69,7 @@ def main() -> None:
             print(f"{k:3d} {mass:5.3f} {1e3 * offset[0]:+6.1f} {1e3 * offset[1]:+6.1f} "
                   f"{1e3 * offset[2]:+6.1f} {1e3 * m['kneel_com_x_m']:7.1f} "
                   f"{1e3 * p_min:5.0f}-{1e3 * p_max:<5.0f} "
-                  f"{1e3 * m['kneel_region_margin_m']:9.1f} "
+                  f"{1e3 * min(m['kneel_margin_rear_m'], m['kneel_margin_front_m']):9.1f} "
                   f"{'-' if vz is None else f'{vz:+.3f}':>8} "
                   f"{'-' if settle is None else f'{settle:.2f}':>8} {contacts:8d}  "
                   f"{'yes' if ok else 'NO'}")

@@ -8,12 +8,9 @@ import numpy as np
 import pytest
 
 from wheelleg.control.balance import BalanceConfig, FlatReference
-from wheelleg.control.posture import balanced_stance
-from wheelleg.eval.balance_metrics import model_com_height
 from wheelleg.eval.runner import run_scenario
 from wheelleg.eval.telemetry import read_telemetry
 from wheelleg.models.wheeled_inverted_pendulum import DecoupledLinearization, WipParams
-from wheelleg.robot.dynamics import Dynamics
 from wheelleg.robot.joints import ACTUATED
 from wheelleg.robot.params import DEFAULT, GRAVITY_MPS2
 from wheelleg.scenarios.schema import Scenario
@@ -70,9 +67,6 @@ def test_changes_height_keeping_the_com_over_the_axle(tmp_path):
     assert not metrics["fell"]
     assert tel["com_z_m"][-1] == pytest.approx(0.55, abs=2e-3)
     assert np.abs(tel["com_x_m"]).max() < 5e-3
-    # On the nominal robot its model's height is the true one.
-    assert metrics["com_height_model_end_m"] == pytest.approx(metrics["com_height_end_m"],
-                                                              abs=5e-4)
 
 
 def test_unreachable_height_and_stand_are_refused(tmp_path):
@@ -152,22 +146,46 @@ def test_height_metrics_judge_the_motion_not_the_settling_or_a_push():
     assert height_metrics(tel, scenario)["com_x_max_abs_m"] == pytest.approx(0.004)
 
 
-def test_model_com_height_leaves_out_the_robots_own_model_error():
-    """The nominal model at the stance for 0.72 m says 0.72 m, while a robot with 1 %
-    shorter links stands lower at it: by its model error, which the metric leaves out."""
-    nominal = Dynamics()
-    q = balanced_stance(0.72, nominal)
-    n = 200
-    tel = {f"q_{name}": np.full(n, q[i]) for i, name in enumerate(ACTUATED)}
-    tel |= {"torso_roll_rad": np.zeros(n), "torso_pitch_rad": np.zeros(n)}
-    assert model_com_height(tel, np.ones(n, dtype=bool)) == pytest.approx(0.72, abs=5e-4)
-    short = Scenario.model_validate({
-        "description": "short", "duration_s": 1.0,
-        "robot": {"perturbation": {"link_length_scale": 0.99}}})
-    robot = Dynamics(true_params(short))
-    robot.update(np.array((1.0, 0.0, 0.0, 0.0)), q)
-    assert robot.body_com()[2] < 0.72 - 0.004
-    # Leaning back by 0.1 rad: the model's height follows the posture, not the bound.
-    tel["torso_pitch_rad"][:] = -0.1
-    leaned = model_com_height(tel, np.ones(n, dtype=bool))
-    assert leaned == pytest.approx(0.72 * np.cos(0.1), abs=1e-3)
+def test_stands_at_the_true_height_that_its_model_misjudges(tmp_path):
+    """Links 1 % short and the torso CoM 1 cm low: at the stance its model has for
+    0.72 m the robot stands 12.6 mm lower. Asked for 0.72 m, it sways, learns the error
+    from its ankle force sensors and stands at 0.72 m by ground truth."""
+    perturbation = {"link_length_scale": 0.99, "com_offset_m": [0.0, 0.0, -0.01]}
+    metrics, tel, _ = run(tmp_path, 9.0, operator={"timeline": [{"t_s": 0.0,
+                                                                 "com_height_m": 0.72}]},
+                          robot={"initial": {"mode": "balance", "pose": "stand",
+                                             "com_height_m": 0.72},
+                                 "perturbation": perturbation})
+    assert not metrics["fell"]
+    assert metrics["com_height_end_m"] == pytest.approx(0.72, abs=4e-3)
+    # The stance it holds is the model's for some 0.73 m; the sway has stopped.
+    assert tel["est_com_z_m"][-500:].mean() > 0.728
+    assert np.abs(tel["com_x_m"]).max() < 5e-3
+    assert np.abs(tel["theta_dot_radps"][-500:]).max() < 0.01
+
+
+def test_the_identifier_learns_the_height_error_from_newtons_law():
+    """The identifier on the simulated robot, swaying: its estimate of the true minus
+    the model's CoM height, with 1 cm of torso CoM offset (6.3 mm of body CoM) and with
+    none; without a sway it learns nothing and says zero."""
+    from wheelleg.eval.runner import prepare
+
+    def learned(dz: float, height_command: bool) -> tuple[float, float]:
+        timeline = [{"t_s": 0.0, "com_height_m": 0.72}] if height_command else []
+        sc = Scenario.model_validate({
+            "description": "t", "duration_s": 6.0, "operator": {"timeline": timeline},
+            "robot": {"initial": {"mode": "balance", "pose": "stand", "com_height_m": 0.72},
+                      "perturbation": {"com_offset_m": [0.0, 0.0, dz]}}})
+        sim, supervisor, timeline_ = prepare(sc)
+        for _ in range(6000):
+            obs = sim.observe()
+            sim.apply(supervisor.step(obs, timeline_.at(obs.time_s)))
+            sim.step()
+        identifier = supervisor.balance.com_height
+        return identifier.offset_m, identifier.learned_s
+
+    torso_share = DEFAULT.masses.torso_kg / DEFAULT.masses.body_kg
+    offset, learned_s = learned(-0.01, True)
+    assert offset == pytest.approx(-0.01 * torso_share, abs=1.5e-3) and learned_s > 2.0
+    offset, learned_s = learned(0.0, False)
+    assert offset == 0.0 and learned_s == 0.0

@@ -5,15 +5,18 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from wheelleg.eval.catalogue import metric_names
 from wheelleg.eval.runner import run_scenario
 from wheelleg.eval.telemetry import read_telemetry
 from wheelleg.scenarios import load_scenario
 
 
 def test_passive_fall_falls_with_the_pitch_diverging(tmp_path):
-    result = run_scenario(load_scenario("passive_fall"), tmp_path, plots=False)
+    scenario = load_scenario("passive_fall")
+    result = run_scenario(scenario, tmp_path, plots=False)
     m = result.metrics
     assert m["completed"] and m["success"] and m["fell"]
+    assert set(m) == set(metric_names(scenario))  # what the catalogue knew before the run
     tel = read_telemetry(tmp_path / "telemetry.parquet")
     theta = np.abs(tel["theta_rad"])
     t = tel["time_s"]
@@ -24,12 +27,14 @@ def test_passive_fall_falls_with_the_pitch_diverging(tmp_path):
 
 
 def test_crawl_rest_stays_put_on_its_four_wheels(tmp_path):
-    result = run_scenario(load_scenario("crawl_rest"), tmp_path, plots=False)
+    scenario = load_scenario("crawl_rest")
+    result = run_scenario(scenario, tmp_path, plots=False)
     m = result.metrics
     assert m["completed"] and m["success"]
+    assert set(m) == set(metric_names(scenario))
     assert not m["fell"] and m["body_contacts"] == 0
     assert m["drift_m"] < 0.01
-    assert m["support_margin_min_m"] > 0.05
+    assert m["static_support_margin_min_m"] > 0.05
     tel = read_telemetry(tmp_path / "telemetry.parquet")
     touching = {f for f in ("left_wheel", "right_wheel", "left_wrist_wheel", "right_wrist_wheel",
                             "left_knee", "right_knee") if (tel[f"foot_{f}_z_m"] < 5e-3).any()}
@@ -38,11 +43,18 @@ def test_crawl_rest_stays_put_on_its_four_wheels(tmp_path):
 
 
 def test_mission_goes_round_the_mode_cycle_through_the_passage(tmp_path):
-    result = run_scenario(load_scenario("mission"), tmp_path, plots=False)
+    scenario = load_scenario("mission")
+    result = run_scenario(scenario, tmp_path, plots=False)
     m = result.metrics
     assert m["completed"] and m["success"], [e for e in m["expectations"] if not e["ok"]]
+    assert set(m) == set(metric_names(scenario))
     assert [x["mode"] for x in m["modes"]] == ["balance", "kneel", "kneel_to_crawl", "crawl",
                                                "crawl_to_kneel", "kneel", "standup", "balance"]
+    # Drives within their ratings' thermal limits: the crawling elbows (1.5-1.9 times
+    # rated) warm towards, not past, the fold-back.
+    assert m["drive_foldbacks"] == 0 and 0.5 < m["drive_heat_max"] < 0.9
+    # No yaw-rate command: its tracking error does not apply.
+    assert m["yaw_rate_rmse_radps"] is None
     assert m["passed"] and m["tunnel_contacts"] == 0 and m["body_contacts"] == 0
     assert 0.0 < m["min_clearance_m"] < 0.1  # under a ceiling only 4 cm above its back
     tel = read_telemetry(tmp_path / "telemetry.parquet")

@@ -236,3 +236,65 @@ def test_a_second_run_into_the_same_folder_replaces_the_first(tmp_path, capsys):
     capsys.readouterr()
     tel = read_telemetry(out / "telemetry.parquet")
     assert len(tel["time_s"]) == 200 and tel["time_s"][-1] < 0.2
+
+
+def _one_line(err: str) -> str:
+    lines = err.strip().splitlines()
+    assert len(lines) == 1, lines
+    return lines[0]
+
+
+def test_an_expectation_on_a_metric_the_run_will_not_report_is_refused_at_load(tmp_path,
+                                                                               capsys):
+    path = tmp_path / "typo.yaml"
+    path.write_text(VALID + "  - {metric: body_contact, max: 0}\n")
+    out = tmp_path / "run"
+    code, _, err = _run_cli(["run", str(path), "--out", str(out)], capsys)
+    line = _one_line(err)
+    assert code == 2 and not out.exists()
+    assert str(path) in line and "expectations[1].metric" in line
+    assert "did you mean 'body_contacts'?" in line
+    # A real metric, but of another kind of scenario (this one has no tunnel).
+    path.write_text(VALID + "  - {metric: passed, equals: true}\n")
+    code, _, err = _run_cli(["run", str(path), "--out", str(out)], capsys)
+    assert code == 2 and "'passed' is not a metric of this scenario" in _one_line(err)
+    # The campaign refuses it too, before any folder.
+    code, _, err = _run_cli(["campaign", str(path), "--trials", "1", "--out", str(out)], capsys)
+    assert code == 2 and "'passed'" in _one_line(err) and not out.exists()
+
+
+@pytest.mark.parametrize("command", [["run"], ["campaign", "--trials", "1"]])
+def test_a_negative_seed_is_one_line_and_no_folder(tmp_path, capsys, command):
+    path = tmp_path / "short.yaml"
+    path.write_text(VALID)
+    out = tmp_path / "run"
+    code, _, err = _run_cli([command[0], str(path), *command[1:], "--out", str(out),
+                             "--seed", "-1"], capsys)
+    assert code == 2 and "--seed" in _one_line(err) and not out.exists()
+
+
+def test_output_paths_that_cannot_be_written_are_one_line(tmp_path, capsys):
+    path = tmp_path / "short.yaml"
+    path.write_text(VALID)
+    file = tmp_path / "a_file"
+    file.write_text("not a folder")
+    for out in (file, file / "run"):
+        code, _, err = _run_cli(["run", str(path), "--out", str(out)], capsys)
+        assert code == 2 and "a file, not a folder" in _one_line(err)
+    assert file.read_text() == "not a folder"
+    missing = tmp_path / "no" / "such" / "bhr_w.urdf"
+    code, _, err = _run_cli(["model", "export", "--format", "urdf", str(missing)], capsys)
+    assert code == 2 and "no folder" in _one_line(err) and not missing.parent.exists()
+    code, _, err = _run_cli(["model", "export", "--format", "mjcf", str(tmp_path)], capsys)
+    assert code == 2 and "is a folder" in _one_line(err)
+
+
+def test_version_and_python_dash_m():
+    from wheelleg import __version__
+
+    for args in (["-m", "wheelleg", "--version"], ["-m", "wheelleg.cli", "--version"]):
+        proc = subprocess.run([sys.executable, *args], capture_output=True, text=True)
+        assert proc.returncode == 0 and proc.stdout.strip() == f"wheelleg {__version__}"
+    proc = subprocess.run([sys.executable, "-m", "wheelleg", "list"], capture_output=True,
+                          text=True)
+    assert proc.returncode == 0 and "passive_fall" in proc.stdout

@@ -340,6 +340,29 @@ def test_a_push_that_stalls_the_kneeling_fall_over_the_axle_still_lands(tmp_path
     assert phases["land"] - phases["fall"] > 1.5  # 2.5 times the nominal 0.6 s fall
 
 
+def test_a_fall_pushed_back_over_the_axle_is_caught_and_kneeling_tries_again(
+        tmp_path: Path) -> None:
+    """A 6 N s push from the front while the wheels turn back (6.6 s), then the scenario's
+    10 N s at 7.0 s: the fall heads back over the axle. Timed open-loop, the fold went
+    on and the robot tipped backward into the safe mode; now the kneel controller sees
+    the capture point go behind the axle, the balance controller catches the robot, and
+    the second try lands."""
+    s = load_scenario("push_during_kneel")
+    extra = s.disturbances.pushes[0].model_copy(update={"t_s": 6.6, "force_n": (-60.0, 0.0,
+                                                                                0.0)})
+    s = s.model_copy(update={"disturbances": s.disturbances.model_copy(
+        update={"pushes": [extra, *s.disturbances.pushes]})})
+    result = run_scenario(s, tmp_path, plots=False)
+    assert result.metrics["success"], result.metrics["expectations"]
+    events = [json.loads(line) for line in (tmp_path / "events.jsonl").read_text()
+              .splitlines()]
+    assert not [e for e in events if e["kind"] == "fault"]
+    retry = next(e for e in events if "balancing again" in e["message"])
+    assert retry["data"]["capture_m"] < 0.0  # headed behind the axle
+    tips = [e["t_s"] for e in events if e["data"].get("phase") == "tip"]
+    assert len(tips) == 2 and tips[0] < retry["t_s"] < tips[1]
+
+
 def test_a_harder_push_during_the_kneeling_fall_ends_safe() -> None:
     # From the lowered squat, so the fall starts at 0.45 s; 20 N s from the front at 0.7 s.
     s = Scenario.model_validate({

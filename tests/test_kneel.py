@@ -127,10 +127,13 @@ def test_kneel_metrics_from_hand_made_telemetry():
     m = kneel_metrics(tel, scenario)
     assert m["kneel_com_x_m"] == pytest.approx(0.1)
     assert m["stable_region_m"] == pytest.approx(list(REGION))
-    assert m["kneel_region_margin_m"] == pytest.approx(min(0.1 - REGION[0], REGION[1] - 0.1))
+    assert m["kneel_margin_rear_m"] == pytest.approx(0.1 - REGION[0])
+    assert m["kneel_margin_front_m"] == pytest.approx(REGION[1] - 0.1)
+    assert m["kneel_margin_paper_m"] == pytest.approx(0.1 - 0.078)
     assert m["impact_vx_mps"] == pytest.approx(tel["com_vx_mps"][1000])
     assert m["impact_vz_mps"] == pytest.approx(tel["com_vz_mps"][1000])
     assert m["knee_impact_force_peak_N"] == 900.0
+    assert m["knee_impact_force_peak_bw"] == pytest.approx(900.0 / (55.0 * 9.81))
     # The ringing decays below 2 mm at exp(-t / 0.1) = 0.2, t = 0.161 s (at a cosine
     # peak); the last excursion beyond it ends just after.
     assert 0.14 < m["settle_time_s"] < 0.17
@@ -139,6 +142,7 @@ def test_kneel_metrics_from_hand_made_telemetry():
     assert kneel_metrics(tel, scenario)["wrist_wheel_contacts"] == 1
     del tel["knee_force_n"]
     assert kneel_metrics(tel, scenario)["knee_impact_force_peak_N"] is None
+    assert kneel_metrics(tel, scenario)["knee_impact_force_peak_bw"] is None
 
 
 # -- closed loop -------------------------------------------------------------------------
@@ -157,8 +161,10 @@ def test_kneels_from_balanced_standing_onto_wheels_and_knee_pads(tmp_path):
     p_min, p_max = m["stable_region_m"]
     assert p_min + 0.02 <= m["kneel_com_x_m"] <= p_max - 0.02
     assert m["kneel_com_x_m"] > 0.078  # the paper's figure
-    # A soft landing: the CoM comes down at most 0.5 m/s when the pads touch.
+    # A soft landing: the CoM comes down at most 0.5 m/s when the pads touch, and the
+    # pads take at most 2.5 times the robot's weight (stiff legs: 3.5).
     assert abs(m["impact_vz_mps"]) <= 0.5
+    assert m["knee_impact_force_peak_bw"] <= 2.5
     assert m["settle_time_s"] is not None and m["settle_time_s"] < 2.0
     # Only the wheels and knee pads touch the ground, and at the end both do.
     assert tel["contacts_body"].max() == 0 and tel["contacts_floor_hit"].max() == 0

@@ -234,7 +234,8 @@ def assert_played_as_planned(tel: dict[str, np.ndarray], player: MotionPlayer) -
     keeps on the ground and the others off it wherever the plan has them 10 mm up or
     more (contacts being made or broken may touch near their segment's end); the
     logged estimate of the margin right."""
-    margins = support_margins(tel, 10)
+    every = np.arange(0, len(tel["time_s"]), 10)
+    margins = support_margins(tel, every)
     assert margins.min() >= MotionConfig().min_margin_m
     assert player.margin_min_m == pytest.approx(margins.min(), abs=0.005)
     assert tel["contacts_body"].max() == 0 and tel["contacts_floor_hit"].max() == 0
@@ -270,7 +271,8 @@ def test_crawl_to_kneel_in_closed_loop(tmp_path):
     assert np.abs(tel["axle_x_m"] - tel["axle_x_m"][0]).max() < 0.005
     messages = [e.message for e in ctl.events]
     assert any("reached 'hands_up'" in m for m in messages)
-    plot_support_margin(tel["time_s"][::10], support_margins(tel, 10),
+    every = np.arange(0, len(tel["time_s"]), 10)
+    plot_support_margin(tel["time_s"], tel["time_s"][every], support_margins(tel, every),
                         tmp_path / "margin.png", "crawl_to_kneel")
     assert (tmp_path / "margin.png").stat().st_size > 10_000
 
@@ -294,5 +296,5 @@ def test_kneel_to_crawl_scenario_hands_over_to_crawling(tmp_path):
     m = result.metrics
     assert [c["name"] for c in m["expectations"] if not c["ok"]] == []
     assert [x["mode"] for x in m["modes"]] == ["kneel", "kneel_to_crawl", "crawl"]
-    assert m["support_margin_min_m"] >= MotionConfig().min_margin_m
+    assert m["static_support_margin_min_m"] >= MotionConfig().min_margin_m
     assert m["motion_time_s"] == pytest.approx(BACKWARD.duration_s, abs=0.01)

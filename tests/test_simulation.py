@@ -15,7 +15,7 @@ from wheelleg.eval.runner import run_scenario
 from wheelleg.interface import RobotStopped
 from wheelleg.loop import RunLoop
 from wheelleg.robot.joints import INDEX, N_ACTUATED
-from wheelleg.robot.params import DEFAULT
+from wheelleg.robot.params import DEFAULT, DRIVE_FOLDBACK_START
 from wheelleg.robot.tree import ROOT
 from wheelleg.scenarios.geometry import centreline, exit_pose
 from wheelleg.scenarios.schema import Scenario
@@ -91,6 +91,77 @@ def test_drives_limit_torque_by_speed_and_elbow_angle():
     assert curve.rated(radians(45)) < 45 and curve.rated(radians(115)) < 45
     cmd.tau_ff[:] = np.nan
     assert np.all(drives.torques(cmd, q, dq) == 0.0) and drives.nonfinite
+
+
+def _hold(drives: Drives, joint: str, torque_nm: float, q_rad: float, seconds: float,
+          ) -> tuple[np.ndarray, np.ndarray]:
+    """Ask one drive for `torque_nm` at rest at `q_rad` for `seconds`: (given torque,
+    thermal state) per 1 ms cycle."""
+    cmd = Command()
+    cmd.tau_ff[INDEX[joint]] = torque_nm
+    q, dq = np.zeros(N_ACTUATED), np.zeros(N_ACTUATED)
+    q[INDEX[joint]] = q_rad
+    out = [(drives.torques(cmd, q, dq)[INDEX[joint]], drives.heat[INDEX[joint]])
+           for _ in range(round(seconds * 1000))]
+    return np.array([o[0] for o in out]), np.array([o[1] for o in out])
+
+
+def test_a_drive_gives_its_peak_for_a_while_then_folds_back_to_rated():
+    """The elbow at 147 deg (the low crawl's angle) asked for 1.9 times its Figure 4
+    rating: its I^2 t state (1.9^2 through a first-order lag) reaches the fold-back
+    start h0 after -tau ln(1 - h0 / 1.9^2); the limit, folding from 3 to 1 times rated
+    as the state goes from h0 to 1, crosses the demand at h0 + (1 - h0) 1.1 / 2, and
+    the drive ends at its rating."""
+    curve, elbow = DEFAULT.elbow_curve, next(j for j in DEFAULT.joints
+                                             if j.name == "left_elbow")
+    q = radians(147.0)
+    rated = curve.rated(q)
+    given, heat = _hold(Drives(DEFAULT), "left_elbow", 1.9 * rated, q, 150.0)
+    h0 = DRIVE_FOLDBACK_START
+    cross = h0 + (1 - h0) * (3.0 - 1.9) / (3.0 - 1.0)
+    full = np.flatnonzero(given < 1.9 * rated - 1e-9)[0] / 1000
+    assert full == pytest.approx(-elbow.thermal_tau_s * np.log(1 - cross / 1.9**2), rel=0.01)
+    assert np.flatnonzero(heat > h0)[0] / 1000 == pytest.approx(
+        -elbow.thermal_tau_s * np.log(1 - h0 / 1.9**2), rel=0.01)
+    assert given[-1] == pytest.approx(rated, rel=0.01) and heat[-1] == pytest.approx(1.0,
+                                                                                     abs=0.01)
+    # At its rating it holds for ever; at the knee's 64 N m squat (0.7 rated) too.
+    given, heat = _hold(Drives(DEFAULT), "left_elbow", rated, q, 400.0)
+    assert given.min() == pytest.approx(rated) and heat[-1] < 1.0
+    given, heat = _hold(Drives(DEFAULT), "left_knee", 64.0, 0.0, 400.0)
+    assert given.min() == pytest.approx(64.0) and heat[-1] == pytest.approx((64 / 90) ** 2,
+                                                                            rel=0.01)
+
+
+def test_every_drive_has_a_rating_under_its_peak():
+    for j in DEFAULT.actuated_joints:
+        assert 0.25 * j.torque_max_nm <= j.torque_rated_nm < j.torque_max_nm, j.name
+        assert 10.0 <= j.thermal_tau_s <= 600.0, j.name
+
+
+def test_a_fold_back_is_an_event_and_a_metric(tmp_path, monkeypatch):
+    """Crawl held at the lowest torso height with drives already hot: the elbows fold
+    back, which the run log says and metrics.json counts, with each joint's torque
+    against its rating."""
+    from wheelleg.eval import runner
+
+    def hot(*args, **kwargs):  # drives that have already worked hard
+        sim = Simulation(*args, **kwargs)
+        sim.drives.heat[:] = 0.89
+        return sim
+
+    monkeypatch.setattr(runner, "Simulation", hot)
+    sc = scenario(duration_s=3.0, robot={"initial": {"mode": "hold", "pose": "crawl",
+                                                     "torso_height_m": 0.31}})
+    result_dir = tmp_path / "run"
+    metrics = run_scenario(sc, result_dir, plots=False).metrics
+    events = [json.loads(x) for x in (result_dir / "events.jsonl").read_text().splitlines()]
+    folds = [e for e in events if "folds back" in e["message"]]
+    assert {e["data"]["joint"] for e in folds} >= {"left_elbow", "right_elbow"}
+    assert metrics["drive_foldbacks"] >= 1 and metrics["drive_heat_max"] > 0.9
+    elbow = metrics["joint_torque"]["left_elbow"]
+    assert set(elbow) == {"rms_nm", "peak_nm", "rated_nm", "rms_over_rated", "peak_over_rated"}
+    assert elbow["rms_over_rated"] > 1.5 and elbow["peak_nm"] > elbow["rated_nm"]
 
 
 def _ray(sim: Simulation, start, direction) -> float:

@@ -23,8 +23,13 @@ def scenario(**world) -> Scenario:
                                     "robot": {"initial": {"mode": "crawl"}}, "world": world})
 
 
-STRAIGHT = scenario(tunnels=[{"start": {"x_m": 2.0}, "clearance_m": 0.5, "width_m": 0.8,
-                              "segments": [{"straight_m": 3.0}]}])
+STRAIGHT_TUNNEL = {"start": {"x_m": 2.0}, "clearance_m": 0.5, "width_m": 0.8,
+                   "segments": [{"straight_m": 3.0}]}
+STRAIGHT = Scenario.model_validate({
+    "description": "test", "duration_s": 10.0, "world": {"tunnels": [STRAIGHT_TUNNEL]},
+    "robot": {"initial": {"mode": "crawl", "y_m": 0.3}}})
+"""A straight tunnel entered from 0.3 m off its centreline: the lateral error means
+something."""
 LENGTH_M = 1.4
 """Length of the synthetic robot [m]: its front is 0.9 m ahead of its CoM."""
 
@@ -69,8 +74,25 @@ def test_the_ceiling_counts_only_while_under_it():
     assert m["min_clearance_m"] == pytest.approx(0.10)
 
 
-def test_no_tunnels_no_metrics():
-    assert tunnel_metrics({}, scenario()) == {}
+def test_no_lateral_error_where_nothing_can_make_one():
+    """Straight tunnel, the robot starting on its centreline, perfect sensors, no push:
+    the lateral error is zero by symmetry (1e-13 of rounding), reported as null."""
+    x = np.linspace(0.0, 7.0, 701)
+    tel = telemetry(x, np.full_like(x, 1e-13), np.full_like(x, 0.4), np.zeros_like(x))
+    symmetric = scenario(tunnels=[STRAIGHT_TUNNEL])
+    assert tunnel_metrics(tel, symmetric)["lateral_error_max_m"] is None
+    # Any noise, or a start off the centreline, or a curve, and it is measured.
+    noisy = symmetric.model_copy(update={"sensors": symmetric.sensors.model_copy(
+        update={"encoder_noise_rad": 1e-4})})
+    assert tunnel_metrics(tel, noisy)["lateral_error_max_m"] == pytest.approx(1e-13)
+    assert tunnel_metrics(tel, STRAIGHT)["lateral_error_max_m"] == pytest.approx(1e-13)
+
+
+def test_a_contact_rubbing_along_a_wall_is_one_episode():
+    x = np.linspace(0.0, 7.0, 701)  # 10 ms rows
+    rub = (x > 3.0) & (x < 4.0) & (np.arange(x.size) % 3 == 0)  # on and off for 1 s
+    m = tunnel_metrics(telemetry(x, np.zeros_like(x), np.full_like(x, 0.4), rub), STRAIGHT)
+    assert rub.sum() > 30 and m["tunnel_contacts"] == 1
 
 
 # --- the probes --------------------------------------------------------------------------

@@ -30,11 +30,18 @@ def _load(name: str):
 
 
 def preflight(scenario) -> None:
-    """Refuse, before any run folder exists, a scenario whose start cannot be set up."""
+    """Refuse, before any run folder exists, a scenario whose start cannot be set up or
+    whose expectations name a metric its run will not report."""
     from wheelleg.control.posture import balanced_stance, initial_posture
+    from wheelleg.eval.catalogue import check_expectations
     from wheelleg.models.reachability import Unreachable
     from wheelleg.robot.dynamics import Dynamics
+    from wheelleg.scenarios import ScenarioError
 
+    try:
+        check_expectations(scenario)
+    except ScenarioError as e:
+        raise BadInput(str(e)) from None
     init = scenario.robot.initial
     where = scenario.source or scenario.name
     dyn = Dynamics()
@@ -95,8 +102,27 @@ def check_engine(engine: str, scenario) -> None:
         raise BadInput(problem)
 
 
+def _seed(seed: int | None) -> int | None:
+    """A scenario or campaign seed from the command line: None or >= 0."""
+    if seed is not None and seed < 0:
+        raise BadInput(f"--seed: must be at least 0, got {seed}")
+    return seed
+
+
+def _folder(path: Path, option: str) -> Path:
+    """An output folder to create: refused when it, or a folder above it, is a file."""
+    for p in (path, *path.parents):
+        if p.exists():
+            if not p.is_dir():
+                what = "is" if p == path else f"is under {p}, which is"
+                raise BadInput(f"{option} {path}: {what} a file, not a folder")
+            break
+    return path
+
+
 def cmd_run(args: argparse.Namespace) -> int:
     scenario = _load(args.scenario)
+    seed = _seed(args.seed)
     preflight(scenario)
     check_engine(args.engine, scenario)
     video = video_options(args)
@@ -106,8 +132,9 @@ def cmd_run(args: argparse.Namespace) -> int:
     from wheelleg.eval.runner import run_scenario
 
     stamp = datetime.now().strftime("%Y%m%d-%H%M%S")
-    out = Path(args.out) if args.out else Path("runs") / f"{scenario.name}-{stamp}"
-    result = run_scenario(scenario, out, seed=args.seed, video=video or False,
+    out = _folder(Path(args.out) if args.out else Path("runs") / f"{scenario.name}-{stamp}",
+                  "--out")
+    result = run_scenario(scenario, out, seed=seed, video=video or False,
                           realtime=args.realtime, plots=not args.no_plots, engine=args.engine)
     m = result.metrics
     status = "ok" if result.exit_code == 0 else ("FAILED" if m["completed"] else "INCOMPLETE")
@@ -158,9 +185,13 @@ def cmd_export(args: argparse.Namespace) -> int:
     if not out.parent.is_dir():
         raise BadInput(f"{out}: no folder {out.parent} to write into")
     if args.format == "mjcf":
-        out.write_text(menagerie_xml(model_spec(scene=True)), encoding="utf-8")
+        text = menagerie_xml(model_spec(scene=True))
     else:
-        out.write_text(urdf_string(), encoding="utf-8")
+        text = urdf_string()
+    try:
+        out.write_text(text, encoding="utf-8")
+    except OSError as e:
+        raise BadInput(f"{out}: cannot write ({e.strerror})") from None
     print(f"{args.format} written to {out}")
     return 0
 
@@ -250,7 +281,7 @@ def cmd_view(args: argparse.Namespace) -> int:
     preflight(scenario)
     from wheelleg.loop import Realtime
 
-    loop = prepare(scenario, args.seed)
+    loop = prepare(scenario, _seed(args.seed))
     sim = loop.robot
     with mujoco.viewer.launch_passive(sim.model, sim.data) as viewer:
 
@@ -268,13 +299,14 @@ def cmd_campaign(args: argparse.Namespace) -> int:
     from wheelleg.eval.campaign import CampaignError, load_spec, run_campaign
 
     scenario = _load(args.scenario)
+    seed = _seed(args.seed)
     preflight(scenario)
     check_engine(args.engine, scenario)
     stamp = datetime.now().strftime("%Y%m%d-%H%M%S")
     out = Path(args.out) if args.out else Path("runs") / f"campaign-{scenario.name}-{stamp}"
     try:
         spec = load_spec(args.randomize) if args.randomize else None
-        result = run_campaign(scenario, args.trials, out, spec=spec, seed=args.seed,
+        result = run_campaign(scenario, args.trials, out, spec=spec, seed=seed,
                               backend=args.backend, workers=args.workers, address=args.address,
                               keep_telemetry=args.keep_telemetry, engine=args.engine)
     except CampaignError as e:
@@ -296,9 +328,11 @@ def cmd_campaign(args: argparse.Namespace) -> int:
 
 
 def parser() -> argparse.ArgumentParser:
+    from wheelleg import __version__
     from wheelleg.sim.engines import ENGINES
 
     p = argparse.ArgumentParser(prog="wheelleg", description=__doc__)
+    p.add_argument("--version", action="version", version=f"wheelleg {__version__}")
     sub = p.add_subparsers(dest="command", required=True)
     r = sub.add_parser("run", help="run a scenario and write its run folder")
     r.add_argument("scenario", help="built-in name (see `wheelleg list`) or YAML path")

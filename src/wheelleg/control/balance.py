@@ -12,16 +12,25 @@ the rate-limited v_ref and yaw rate, and a steady acceleration adds the tilt and
 that hold it (so the robot leans into it instead of lagging). The CoM height reference
 moves at a limited rate between the lowest and highest balanced stance; a height out of
 that range is refused with a logged reason.
+
+The CoM height reference is the true height: the stance is chosen for the reference
+less the identified model error e_z (`control/com_height.py`). The identifier learns
+from a small sway of the body that the reference adds (`sway_pitch_rad` at the
+identifier's frequency) once the operator has asked for a height, while the robot is
+asked to stand still, for `identify_s` after each stance change, and as long as `sway`
+is on (the kneeling controller turns it off). The gain schedule and the estimator stay
+on the model.
 """
 
 from __future__ import annotations
 
 from bisect import bisect_right
-from dataclasses import dataclass
-from math import copysign
+from dataclasses import dataclass, field
+from math import copysign, cos, pi, sin
 
 import numpy as np
 
+from wheelleg.control.com_height import ComHeightConfig, ComHeightIdentifier
 from wheelleg.control.estimator import IDX, Estimator
 from wheelleg.control.events import Event, EventList, EventSink
 from wheelleg.control.joint_hold import joint_gains
@@ -64,12 +73,27 @@ class BalanceConfig:
     """Lowest balanced CoM height offered [m] (knees near their 135 degree limit)."""
     h_max_m: float = 0.73
     """Highest balanced CoM height offered [m] (knees just bent)."""
+    stance_max_m: float = 0.735
+    """Highest stance of the table, by the model [m] (knees 4 deg from straight): the
+    room a robot shorter than its model needs to stand at `h_max_m` in truth."""
     h_step_m: float = 0.0025
     """Spacing of the precomputed stance table [m]."""
     start_blend_s: float = 1.0
     """Taking over a posture that is not a balanced stance (after standing up, say), the
     joints' offset from the stance fades out over this long [s], along a minimum-jerk
     law: stepping to the stance at once would jerk the body."""
+    sway_pitch_rad: float = 0.003
+    """Amplitude of the identification sway, as the pendulum's tilt [rad]: 3 mrad moves
+    the CoM 2 mm over the axle, within Figure 20's +-2 mm and well above the gyro's
+    in-band noise."""
+    sway_fade_s: float = 1.0
+    """The sway fades in and out over this long [s]."""
+    identify_s: float = 5.0
+    """Once the operator has asked for a CoM height, the sway runs while the robot is
+    asked to stand still, until the identifier has learned this long at the current
+    stance [s]."""
+    com_height: ComHeightConfig = field(default_factory=ComHeightConfig)
+    """The CoM height identifier's tuning."""
 
 
 _STANCES: dict[tuple, np.ndarray] = {}
@@ -83,12 +107,12 @@ class StanceTable:
     """
 
     def __init__(self, estimator: Estimator, config: BalanceConfig) -> None:
-        self.h = np.arange(config.h_min_m, config.h_max_m + 1e-9, config.h_step_m)
+        self.h = np.arange(config.h_min_m, config.stance_max_m + 1e-9, config.h_step_m)
         # Built once per process and robot: some 150 Newton solves, seconds of start-up,
         # on a dynamics library of their own, so that a balance controller built in the
         # middle of a run leaves the estimator's as it found it.
         params = estimator.dyn.params
-        key = (params, config.h_min_m, config.h_max_m, config.h_step_m)
+        key = (params, config.h_min_m, config.stance_max_m, config.h_step_m)
         if key not in _STANCES:
             dyn = Dynamics(params)
             q = np.array([balanced_stance(h, dyn) for h in self.h])
@@ -143,10 +167,13 @@ class FlatReference:
         self.v_limited = v_mps
         self.lags = (v_mps, v_mps, v_mps)
 
-    def step(self, v_cmd_mps: float, h_m: float, I_theta_kgm2: float
+    def step(self, v_cmd_mps: float, h_m: float, I_theta_kgm2: float,
+             sway: tuple[float, float, float] = (0.0, 0.0, 0.0)
              ) -> tuple[float, float, float, float]:
         """theta_ref [rad], dtheta_ref [rad/s], dphi_ref [rad/s] (mean wheel rate) and the
-        total wheel torque u_s [N m] of the reference at this cycle."""
+        total wheel torque u_s [N m] of the reference at this cycle. `sway` (amplitude
+        [rad], phase [rad], angular frequency [rad/s]) adds a sinusoidal tilt to it: a
+        speed oscillation of the flat output whose lean has that amplitude."""
         dt, tau = self.dt, self.tau
         self.v_limited = _toward(self.v_limited, v_cmd_mps, self.a_max * dt)
         s1, s2, s3 = self.lags
@@ -160,6 +187,15 @@ class FlatReference:
         m12 = self.M_b * h_m * self.R
         c = (m12 + self.m22) / self.R
         mgh = self.M_b * GRAVITY_MPS2 * h_m
+        amplitude, phase, w = sway
+        if amplitude:
+            # s += A sin(phase): the lean c ds / mgh then swings by `amplitude`.
+            A = amplitude * mgh / (c * w)
+            sn, cs = sin(phase), cos(phase)
+            s3 += A * sn
+            ds += A * w * cs
+            dds -= A * w * w * sn
+            ddds -= A * w**3 * cs
         theta, dtheta, ddtheta = c * ds / mgh, c * dds / mgh, c * ddds / mgh
         lever = I_theta_kgm2 + m12
         dphi = (c * s3 - lever * dtheta) / (m12 + self.m22)
@@ -190,10 +226,15 @@ class BalanceController:
         self.events = EventList() if events is None else events
         self.command = Command(kp=self.kp.copy(), kd=self.kd.copy())
         self._body = np.array([i for i in range(len(self.kp)) if i not in WHEELS])
-        self._offset = np.zeros(len(self._body))
+        self._joint_offset = np.zeros(len(self._body))
         self._t_start = self._t_last = -np.inf
         self._handed_height: float | None = None
         self._keep_asked = False
+        self.com_height = ComHeightIdentifier(estimator.dyn, self.config.com_height, dt_s)
+        """Learns the true minus the model's CoM height (`control/com_height.py`)."""
+        self.sway = True
+        """The identification sway runs (the kneeling controller stops it)."""
+        self._sway_w = 2 * pi * self.config.com_height.sway_hz
 
     # -- references -----------------------------------------------------------------
 
@@ -224,8 +265,11 @@ class BalanceController:
         self._error = np.zeros(6)
         q, dq = np.zeros(len(self.kp)), np.zeros(len(self.kp))
         self.stances.write(self.h_ref, 0.0, q, dq)
-        self._offset = observation.q[self._body] - q[self._body]
+        self._joint_offset = observation.q[self._body] - q[self._body]
         self._t_start = self._t_last = observation.time_s
+        self.com_height.reset()
+        self.sway = True
+        self._sway_amplitude = self._sway_phase = self._height_offset = 0.0
 
     def _set_height(self, t: float, h: float) -> None:
         c = self.config
@@ -270,8 +314,21 @@ class BalanceController:
             self._schedule()
         elif phase == 3:
             self._support()
-        theta_ref, dtheta_ref, dphi_s, u_s = self.reference.step(command.v_mps, self.h_m,
-                                                                 self.I_theta)
+        moving = self.h_ref != self.h_target
+        # The correction moves the stance no faster than a height command does.
+        self._height_offset = _toward(
+            self._height_offset, self.com_height.update(observation, x, moving),
+            c.height_rate_mps * dt)
+        still = command.v_mps == 0.0 and command.yaw_rate_radps == 0.0
+        asked = self._h_asked is not None  # an operator's height is one to hold truly
+        learn = self.sway and asked and still and self.com_height.learned_s < c.identify_s
+        target = c.sway_pitch_rad if learn else 0.0
+        self._sway_amplitude = _toward(self._sway_amplitude, target,
+                                       c.sway_pitch_rad * dt / c.sway_fade_s)
+        self._sway_phase = (self._sway_phase + self._sway_w * dt) % (2 * pi)
+        theta_ref, dtheta_ref, dphi_s, u_s = self.reference.step(
+            command.v_mps, self.h_m, self.I_theta,
+            (self._sway_amplitude, self._sway_phase, self._sway_w))
         self.yaw_rate_ref = _toward(self.yaw_rate_ref, command.yaw_rate_radps,
                                     c.yaw_accel_max_radps2 * dt)
         turn = self.yaw_rate_ref * self.half_track / self.R
@@ -293,15 +350,17 @@ class BalanceController:
         # (15) about the reference trajectory, with its feed-forward torque.
         cmd.tau_ff[_WHEEL_L] = 0.5 * u_s - u[0]
         cmd.tau_ff[_WHEEL_R] = 0.5 * u_s - u[1]
-        # Body motion: the stance of the moving height reference.
+        # Body motion: the stance of the moving height reference, for the model's CoM
+        # height that puts the true one there.
         h_prev = self.h_ref
         self.h_ref = _toward(self.h_ref, self.h_target, c.height_rate_mps * dt)
-        self.stances.write(self.h_ref, (self.h_ref - h_prev) / dt, cmd.q_ref, cmd.dq_ref)
+        h_stance = min(max(self.h_ref - self._height_offset, c.h_min_m), c.stance_max_m)
+        self.stances.write(h_stance, (self.h_ref - h_prev) / dt, cmd.q_ref, cmd.dq_ref)
         if observation.time_s - self._t_start < c.start_blend_s:
             T = c.start_blend_s
             fade, dfade, _ = min_jerk((observation.time_s - self._t_start) / T)
-            cmd.q_ref[self._body] += (1.0 - fade) * self._offset
-            cmd.dq_ref[self._body] -= (dfade / T) * self._offset
+            cmd.q_ref[self._body] += (1.0 - fade) * self._joint_offset
+            cmd.dq_ref[self._body] -= (dfade / T) * self._joint_offset
         return cmd
 
     def falling(self) -> bool:

@@ -14,11 +14,25 @@ The robot falls forward onto its knee pads, the way the paper does it, in phases
 3. `fall`: the wheels stop (held against the calves) and the joints move, along a
    minimum-jerk path, to the optimal kneeling posture of (27). The hips swing the torso
    back while the legs fold forward: the CoM stays near the axle while the calves turn
-   down, and reaches the stable region (24) as the pads meet the ground.
-4. `land`: knee contact is detected from the estimated state, the knee pads' height
-   from the IMU attitude and the joint angles; the leg joints turn soft for
-   `landing_s` (low stiffness, more damping) so that the body's remaining swing is
-   absorbed instead of rocking it back onto its wheels and off its knees.
+   down, and reaches the stable region (24) as the pads meet the ground. The fold is
+   timed by the fall, closed on the estimated CoM and its rate: it runs at full speed
+   while the capture point x + v_x sqrt(z / g) (where the falling pendulum is headed)
+   is `go_capture_m` or more ahead of the axle, slows as it comes back and stops at
+   `stall_capture_m`, and it never runs more than `fold_lead` ahead of the stage that
+   the measured tilt says the fall has reached (`fold_tilt`). A push against the fall
+   thus holds the fold back, instead of swinging the torso back over a CoM that has
+   stopped falling, or finishing the fold upright and dropping the folded robot onto
+   its knees from high up. Should the capture point go `abort_capture_m` behind the
+   axle early in the fold, the balance controller catches the robot and kneeling
+   starts over from the lowering.
+4. `land`: the leg joints (hip pitch and knee) turn soft just before touch-down, when
+   the pads would reach the ground within `soften_s` at their estimated height (from
+   the IMU attitude and the joint angles) and descent rate: the pads then meet the
+   ground with the legs' inertia, not the whole body behind knees that sit at their
+   joint limit (stiff, the impact is some 3.5 body weights). Knee contact is detected
+   from the same estimate; the damping then rises at once to catch the torso's swing,
+   which would otherwise rock the robot off its knees, and the stiffness returns over
+   `landing_s`.
 5. `kneeling`: the posture is held with the static torques on wheels and knee pads as
    feed-forward; `done` once the estimated CoM is still.
 
@@ -29,7 +43,7 @@ starts kneeling), it goes straight to `kneeling`. Everything runs on the `Observ
 from __future__ import annotations
 
 from dataclasses import dataclass
-from math import hypot
+from math import hypot, sqrt
 
 import numpy as np
 
@@ -42,6 +56,7 @@ from wheelleg.control.time_law import min_jerk
 from wheelleg.control.types import Command, Observation, OperatorCommand
 from wheelleg.models.kneel import kneel_target
 from wheelleg.robot.joints import INDEX, N_ACTUATED, WHEELS
+from wheelleg.robot.params import GRAVITY_MPS2
 
 PHASES = ("lower", "tip", "fall", "land", "kneeling")
 """The phases, in order."""
@@ -58,15 +73,47 @@ class KneelConfig:
     """The lowered robot is still when its estimated speed is below this [m/s] ..."""
     still_rate_radps: float = 0.02
     """... and its CoM tilt rate below this [rad/s]."""
+    retry_wait_s: float = 1.0
+    """After a fall that went back, the next tip waits at least this long [s]: whatever
+    pushed the robot back is over, and the balance controller has it again."""
+    retry_speed_mps: float = 0.05
+    """After a fall that went back, the next tip waits only for the speed below this
+    [m/s] ..."""
+    retry_rate_radps: float = 0.05
+    """... and the tilt rate below this [rad/s]: the balance controller has caught it."""
     tip_angle_rad: float = 0.15
     """Backward wheel turn that starts the forward fall [rad] (2 cm of rolling)."""
     tip_s: float = 0.25
     """Duration of that turn [s]."""
-    fall_s: float = 0.6
-    """Duration of the joint path to the kneeling posture [s]. This fast, the torso swings
-    back while the legs fold, the CoM stays near the axle and arrives at about 0.2 m/s
-    down; slower leaves the torso forward and lets gravity speed up the fall (1.3 s:
-    0.5 m/s, and the robot rocks back off its knees)."""
+    fall_s: float = 0.5
+    """Duration of the joint path to the kneeling posture at full speed [s]. This fast,
+    the torso swings back while the legs fold, the CoM stays near the axle and the knee
+    pads meet the ground at some 2 body weights (0.6 s: 2.4); slower leaves the torso
+    forward and lets gravity speed up the fall (1.3 s: the CoM comes down at 0.5 m/s,
+    and the robot rocks back off its knees)."""
+    fold_tilt: tuple[tuple[float, float], ...] = ((0.0, 0.0), (0.4, 0.035), (0.6, 0.073),
+                                                  (0.8, 0.14), (1.0, 0.234))
+    """(progress of the fold [-], CoM tilt forward since the fall began [rad]) of an
+    undisturbed fall (the `kneel` scenario's): the tilt grows slowly while the torso
+    swings back, and fast once the legs are folded."""
+    fold_lead: float = 0.15
+    """How far the fold may run ahead of the stage the tilt has reached [-]: an
+    undisturbed fall never waits; one held back by a push waits for the body to fall
+    instead of finishing the fold upright (whence the folded robot would drop onto its
+    knees from high up)."""
+    go_capture_m: float = 0.012
+    """Capture point of the CoM ahead of the axle at which the fold runs at full speed
+    [m]: an undisturbed fall starts with it at 16 mm and only gains."""
+    stall_capture_m: float = 0.004
+    """... and at which it stops [m]: a pendulum headed this close to the axle hovers
+    over it."""
+    abort_capture_m: float = -0.005
+    """A capture point this far behind the axle means a fall going back [m]: up to
+    `abort_fold_max` of the fold, the balance controller takes the robot back and
+    kneeling starts again."""
+    abort_fold_max: float = 0.6
+    """Farthest into the fold a fall is given back to balance [-]: beyond it the knees are
+    nearer the ground than the balanced stance."""
     wheel_kp_nmprad: float = 300.0
     """Position gain of the wheels against the calves [N m/rad]."""
     wheel_kd_nmsprad: float = 6.0
@@ -76,13 +123,27 @@ class KneelConfig:
     millimetres of tyre and pad compression)."""
     kneeling_clearance_m: float = 0.01
     """At start, pads this close to the ground mean the robot already kneels [m]."""
-    landing_stiffness: float = 0.2
-    """Factor on the leg joints' position gain at touchdown [-]."""
-    landing_damping: float = 2.0
-    """Factor on their speed gain at touchdown [-]."""
-    landing_s: float = 1.0
-    """Time over which the gains return to normal after touchdown [s] (0.5 s lets the
-    pads flicker off the ground once as the stiffness comes back)."""
+    soften_s: float = 0.25
+    """The legs turn soft for the touch-down when the knee pads, at their estimated
+    height and descent rate, would reach the ground within this [s]. Stiff until the
+    touch-down, the pads hit the ground with the whole body behind them, 3.5 times the
+    robot's weight; soft for longer, the torso flops forward onto its hands."""
+    descent_tau_s: float = 0.01
+    """Time constant of the low-pass on the pads' estimated descent rate [s]."""
+    landing_stiffness: float = 0.02
+    """Factor on the leg joints' position gain for the touch-down [-]: 2 % leaves the
+    legs limp but not loose."""
+    landing_damping: float = 0.1
+    """Factor on their speed gain [-]: a tenth, so that the hips pass little of the
+    torso's momentum to the pads at once."""
+    catch_s: float = 0.05
+    """After touch-down, the damping rises to `catch_damping` within this [s]: the impact
+    is over in 10 ms, the torso's swing onto the pads takes some 0.2 s."""
+    catch_damping: float = 2.0
+    """Factor on the leg joints' speed gain that catches the torso's swing [-]."""
+    landing_s: float = 1.5
+    """Time over which the gains return to normal after touchdown [s]: the torso sags
+    onto the hips for some 0.3 s and comes back up with them."""
     still_com_speed_mps: float = 0.01
     """The kneeling robot has settled when its estimated CoM speed stays below this
     [m/s] ..."""
@@ -139,7 +200,17 @@ class KneelController:
         self.done = False
         self.impact_com_velocity_mps: tuple[float, float] | None = None
         """Estimated CoM velocity (v_x, v_z) in Sigma_w at knee contact [m/s]."""
-        self._t_phase = self._t_fall = self._elapsed = 0.0
+        self._t_phase = self._elapsed = 0.0
+        self._fold = 0.0
+        """Progress of the fold along the joint path [-], 0 to 1."""
+        self._fall_tilt = 0.0
+        """The CoM tilt when the fall began [rad]."""
+        self._clearance: float | None = None
+        """The knee pads' estimated height in the last cycle [m]."""
+        self._descent = 0.0
+        """Their estimated descent rate, low-passed [m/s]."""
+        self._retry = False
+        """The lowering is another try, after a fall that went back."""
         self._q_start = self.q_kneel.copy()
         self._wheel_hold = np.zeros(2)
         self._cycle = 0
@@ -179,10 +250,13 @@ class KneelController:
         moving into it along the landing's joint path and gains."""
         self.estimator.update(observation)
         self.done = False
+        self._retry = False
         self._still_since = None
         self._cycle = 0
         self.impact_com_velocity_mps = None
         t = observation.time_s
+        # The balance controller lowers the robot now: its identification sway stops.
+        self.balance.sway = False
         if self.knee_clearance() < self.config.kneeling_clearance_m:
             body = self._body
             away = np.abs(observation.q[body] - self.q_kneel[body]).max()
@@ -218,39 +292,91 @@ class KneelController:
                 self._wheel_hold -= c.tip_angle_rad
                 cmd.q_ref[self._wheels], cmd.dq_ref[self._wheels] = self._wheel_hold, 0.0
                 self._enter(t, "fall", "wheels stopped, folding into the kneeling posture")
-                self._t_fall = t
+                self._fold = 0.0
+                self._clearance, self._descent = None, 0.0
+                self._fall_tilt = float(x[IDX["theta_rad"]])
             return cmd
+        if self.phase == "fall" and self._fold < c.abort_fold_max \
+                and self.capture_point(x) < c.abort_capture_m:
+            # Pushed back over the axle: the balance controller catches the robot, and
+            # kneeling starts again from the lowering.
+            self.balance.start(observation)
+            self.balance.sway = False
+            self._retry = True
+            self._enter(t, "lower", "the fall heads back over the axle: balancing again "
+                        "before another try", capture_m=self.capture_point(x))
+            return self._lower(observation, x)
         if self.phase in ("fall", "land"):
-            # The joint path runs on from the fall's start through the landing.
-            T = c.fall_s
-            s, ds, _ = min_jerk((t - self._t_fall) / T)
-            delta = self.q_kneel[self._body] - self._q_start[self._body]
-            cmd.q_ref[self._body] = self._q_start[self._body] + s * delta
-            cmd.dq_ref[self._body] = ds / T * delta
+            self._fall(cmd, x)
         if self.phase == "fall" and self.knee_clearance() < c.contact_clearance_m:
             v = (float(x[IDX["com_vx_mps"]]), float(x[IDX["com_vz_mps"]]))
             self.impact_com_velocity_mps = v
             self._enter(t, "land", f"knee contact, CoM at v_x {v[0]:+.2f} m/s, "
                         f"v_z {v[1]:+.2f} m/s", com_velocity_mps=v)
         if self.phase == "land":
-            w, _, _ = min_jerk((t - self._t_phase) / c.landing_s)
+            # Soft for the impact, then damped at once to catch the torso's swing, then
+            # stiff again over `landing_s`.
+            since = t - self._t_phase
+            w, _, _ = min_jerk(since / c.landing_s)
+            catch, _, _ = min_jerk(since / c.catch_s)
+            damping = c.landing_damping + catch * (c.catch_damping - c.landing_damping)
             legs = self._legs
             cmd.kp[legs] = self.kp[legs] * (c.landing_stiffness + w * (1 - c.landing_stiffness))
-            cmd.kd[legs] = self.kd[legs] * (c.landing_damping + w * (1 - c.landing_damping))
-            if t - self._t_phase >= c.landing_s and t - self._t_fall >= c.fall_s:
+            cmd.kd[legs] = self.kd[legs] * (damping + w * (1 - damping))
+            if t - self._t_phase >= c.landing_s and self._fold >= 1.0:
                 self._enter(t, "kneeling", "kneeling, holding the posture")
         if self.phase == "kneeling":
             cmd.q_ref[self._body], cmd.dq_ref[self._body] = self.q_kneel[self._body], 0.0
             self._settle(t, x)
         return cmd
 
+    def capture_point(self, x: np.ndarray) -> float:
+        """Where the falling CoM is headed, ahead of the axle [m]: the capture point
+        x + v_x sqrt(z / g) of the pendulum, from the estimate `x`."""
+        z = max(float(x[IDX["com_z_m"]]), 0.05)
+        return float(x[IDX["com_x_m"]]) + float(x[IDX["com_vx_mps"]]) * sqrt(z / GRAVITY_MPS2)
+
+    def _fall(self, cmd: Command, x: np.ndarray) -> None:
+        """The fold along the joint path, timed by the fall, and the legs' impedance for
+        the touch-down."""
+        c, dt = self.config, self.balance.dt
+        # The fold runs at full speed, but never more than `fold_lead` ahead of how far
+        # the CoM has tilted forward (an undisturbed fall's tilt at each stage of the
+        # fold, `fold_tilt`), and it slows while the capture point says the fall is not
+        # heading forward.
+        tilt = float(x[IDX["theta_rad"]]) - self._fall_tilt
+        stages, tilts = zip(*c.fold_tilt, strict=True)
+        allowed = float(np.interp(tilt, tilts, stages)) + c.fold_lead
+        go = (self.capture_point(x) - c.stall_capture_m) / (c.go_capture_m - c.stall_capture_m)
+        rate = min(max(go, 0.0), 1.0) / c.fall_s if self._fold < allowed else 0.0
+        self._fold = min(self._fold + rate * dt, 1.0)
+        # The joint path, min-jerk in the fold's progress, runs on through the landing.
+        s, ds, _ = min_jerk(self._fold)
+        delta = self.q_kneel[self._body] - self._q_start[self._body]
+        cmd.q_ref[self._body] = self._q_start[self._body] + s * delta
+        cmd.dq_ref[self._body] = ds * rate * delta
+        # Just before touch-down the legs go soft, so that the pads meet the ground
+        # with the legs' inertia, not the torso's (which the soft hips then catch).
+        clearance = self.knee_clearance()
+        descent = (self._clearance - clearance) / dt if self._clearance is not None else 0.0
+        self._clearance = clearance
+        self._descent += dt / c.descent_tau_s * (descent - self._descent)
+        if self.phase == "fall" and clearance < c.soften_s * max(self._descent, 0.0):
+            legs = self._legs
+            cmd.kp[legs] = self.kp[legs] * c.landing_stiffness
+            cmd.kd[legs] = self.kd[legs] * c.landing_damping
+
     def _lower(self, observation: Observation, x: np.ndarray) -> Command:
         c = self.config
         balance = self.balance
         cmd = balance.step(observation, self._lowering)
         lowered = abs(balance.h_ref - c.lower_com_height_m) < 1e-9
-        if lowered and abs(x[IDX["v_mps"]]) < c.still_speed_mps \
-                and abs(x[IDX["theta_dot_radps"]]) < c.still_rate_radps:
+        # Another try goes as soon as the balance controller has caught the robot.
+        speed, rate = ((c.retry_speed_mps, c.retry_rate_radps) if self._retry
+                       else (c.still_speed_mps, c.still_rate_radps))
+        waited = not self._retry or self._elapsed >= c.retry_wait_s
+        if lowered and waited and abs(x[IDX["v_mps"]]) < speed \
+                and abs(x[IDX["theta_dot_radps"]]) < rate:
             self._hold(observation, cmd.q_ref)
             self._enter(observation.time_s, "tip", f"turning the wheels back by "
                         f"{c.tip_angle_rad:.2f} rad")

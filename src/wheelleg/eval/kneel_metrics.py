@@ -13,8 +13,9 @@ from typing import Any
 import numpy as np
 
 from wheelleg.control.types import Mode, Request
-from wheelleg.eval.metrics import FOOT_CONTACT_Z_M, episodes, support_margins
+from wheelleg.eval.metrics import FOOT_CONTACT_Z_M, declares, episodes
 from wheelleg.models.kneel import stable_region
+from wheelleg.robot.params import GRAVITY_MPS2
 from wheelleg.scenarios.schema import Scenario
 from wheelleg.sim.truth import true_params
 
@@ -28,6 +29,8 @@ KNEE_FORCE_COLUMN = "knee_force_n"
 """Vertical ground force on both knee pads [N], when the simulation logs it."""
 MOTION_MODES = (Mode.CRAWL_TO_KNEEL.value, Mode.KNEEL_TO_CRAWL.value)
 """Modes in which the motion library plays."""
+PAPER_KNEEL_COM_X_M = 0.078
+"""The paper's kneeling CoM: P_CoM_x > 0.078 m once kneeling (Experiment 5.3) [m]."""
 
 
 def _request_time(scenario: Scenario, request: Request) -> float | None:
@@ -35,19 +38,25 @@ def _request_time(scenario: Scenario, request: Request) -> float | None:
     return next((e.t_s for e in scenario.operator.timeline if e.request == request.value), None)
 
 
+@declares("kneel_com_x_m", "stable_region_m", "kneel_margin_rear_m", "kneel_margin_front_m",
+          "kneel_margin_paper_m", "impact_vx_mps", "impact_vz_mps",
+          "knee_impact_force_peak_N", "knee_impact_force_peak_bw", "settle_time_s",
+          "wrist_wheel_contacts")
 def kneel_metrics(tel: dict[str, np.ndarray], scenario: Scenario) -> dict[str, Any]:
     """Experiment 5.3, from the `kneel` request (the start without one) to the end of the
     kneeling that follows (the run's end, or when a mission goes on to crawl):
 
     - `kneel_com_x_m`: P_CoM_x in Sigma_w once kneeling, the mean over the last
-      `FINAL_WINDOW_S` [m] (the paper reports > 0.078 m; None when the run ends before
-      the request);
+      `FINAL_WINDOW_S` [m] (None when the run ends before the request);
     - `stable_region_m`: [p_min_x, p_max_x] of (24) for the simulated robot's geometry [m];
-    - `kneel_region_margin_m`: distance of `kneel_com_x_m` to the nearer bound [m];
+    - `kneel_margin_rear_m`, `kneel_margin_front_m`: distance of `kneel_com_x_m` inside
+      the region's rear end p_min_x (the axle) and front end p_max_x (the knee pads) [m];
+    - `kneel_margin_paper_m`: `kneel_com_x_m` beyond the paper's 0.078 m [m];
     - `impact_vx_mps`, `impact_vz_mps`: CoM velocity in Sigma_w at the first knee contact
       [m/s] (None without one);
     - `knee_impact_force_peak_N`: peak vertical force on both knee pads within
-      `IMPACT_WINDOW_S` of the first contact [N] (None when the run has no
+      `IMPACT_WINDOW_S` of the first contact [N], and `knee_impact_force_peak_bw` the
+      same in the simulated robot's weights [-] (None when the run has no
       `knee_force_n` column);
     - `settle_time_s`: from the first knee contact until the CoM stays within
       `SETTLED_BAND_M` of its final position [s];
@@ -61,7 +70,8 @@ def kneel_metrics(tel: dict[str, np.ndarray], scenario: Scenario) -> dict[str, A
     left = np.flatnonzero((t >= t0) & ~kneeling & np.maximum.accumulate(kneeling & (t >= t0)))
     t_end = t[left[0]] if left.size else t[-1] + 1e-9
     after = (t >= t0) & (t < t_end)
-    p_min, p_max = stable_region(true_params(scenario))
+    robot = true_params(scenario)
+    p_min, p_max = stable_region(robot)
     final = after & (t >= t_end - FINAL_WINDOW_S)
     # None when the run ends before the request: there is no kneeling to measure.
     com_x = float(tel["com_x_m"][final].mean()) if final.any() else None
@@ -73,10 +83,12 @@ def kneel_metrics(tel: dict[str, np.ndarray], scenario: Scenario) -> dict[str, A
     out: dict[str, Any] = {
         "kneel_com_x_m": com_x,
         "stable_region_m": [p_min, p_max],
-        "kneel_region_margin_m": None if com_x is None else min(com_x - p_min, p_max - com_x),
+        "kneel_margin_rear_m": None if com_x is None else com_x - p_min,
+        "kneel_margin_front_m": None if com_x is None else p_max - com_x,
+        "kneel_margin_paper_m": None if com_x is None else com_x - PAPER_KNEEL_COM_X_M,
         "impact_vx_mps": None, "impact_vz_mps": None, "knee_impact_force_peak_N": None,
-        "settle_time_s": None,
-        "wrist_wheel_contacts": episodes(touching & after),
+        "knee_impact_force_peak_bw": None, "settle_time_s": None,
+        "wrist_wheel_contacts": episodes(touching & after, t),
     }
     contact = np.flatnonzero((tel["contacts_knee"] > 0) & after)
     if not contact.size:  # (also whenever com_x is None: `final` lies within `after`)
@@ -86,7 +98,9 @@ def kneel_metrics(tel: dict[str, np.ndarray], scenario: Scenario) -> dict[str, A
     out["impact_vz_mps"] = float(tel["com_vz_mps"][i])
     if KNEE_FORCE_COLUMN in tel:
         window = (t >= t[i]) & (t <= t[i] + IMPACT_WINDOW_S)
-        out["knee_impact_force_peak_N"] = float(tel[KNEE_FORCE_COLUMN][window].max())
+        peak = float(tel[KNEE_FORCE_COLUMN][window].max())
+        out["knee_impact_force_peak_N"] = peak
+        out["knee_impact_force_peak_bw"] = peak / (robot.total_mass_kg * GRAVITY_MPS2)
     away = (np.abs(tel["com_x_m"] - com_x) > SETTLED_BAND_M) | \
         (np.abs(tel["com_z_m"] - com_z) > SETTLED_BAND_M)
     moving = np.flatnonzero(away & after & (t >= t[i]))
@@ -96,22 +110,17 @@ def kneel_metrics(tel: dict[str, np.ndarray], scenario: Scenario) -> dict[str, A
     return out
 
 
+@declares("motion_time_s", "final_mode")
 def motion_metrics(tel: dict[str, np.ndarray], scenario: Scenario) -> dict[str, Any]:
-    """Experiment 5.4's motions (`crawl_to_kneel`, `kneel_to_crawl`):
+    """Experiment 5.4's motions (`crawl_to_kneel`, `kneel_to_crawl`), whose support
+    margin is the generic `static_support_margin_min_m`:
 
-    - `support_margin_min_m`: least margin of the body CoM's ground projection inside
-      the support polygon of the wheels and pads touching the ground, over the cycles
-      spent in the motions' modes [m] (`eval.metrics.support_margins`);
     - `motion_time_s`: time spent in them [s];
     - `final_mode`: the mode the run ends in (the motion hands over when done).
     """
-    every = 10
     in_motion = np.isin(tel["mode"], MOTION_MODES)
-    margins = support_margins(tel, every)
-    sampled = in_motion[::every]
     dt = float(np.median(np.diff(tel["time_s"])))
     return {
-        "support_margin_min_m": float(margins[sampled].min()) if sampled.any() else None,
         "motion_time_s": float(in_motion.sum() * dt),
         "final_mode": str(tel["mode"][-1]),
     }

@@ -6,6 +6,7 @@ controllers' estimates), so that a controller cannot grade itself.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -21,12 +22,36 @@ FOOT_CONTACT_Z_M = 0.005
 KNEELING_MODES = {Mode.KNEEL.value, Mode.CRAWL_TO_KNEEL.value, Mode.KNEEL_TO_CRAWL.value,
                   Mode.STANDUP.value}
 """Modes in which the knee pads may touch the ground."""
+STATIC_MODES = {Mode.HOLD.value, Mode.CRAWL.value, Mode.CRAWL_TO_KNEEL.value,
+                Mode.KNEEL_TO_CRAWL.value}
+"""Modes that stand statically on their contacts throughout; kneeling does so once the
+knees are down (`static_phases`)."""
+CONTACT_GAP_S = 0.2
+"""A contact that lets go for less than this before it touches again is one episode
+[s]: a part rubbing along a wall bounces on and off it every few milliseconds."""
 
 
-def episodes(active: np.ndarray) -> int:
-    """Number of rising edges of a boolean series (a contact that starts counts once)."""
+def declares(*names: str) -> Callable:
+    """Declare, beside a metrics function, the names of the metrics it returns (the one
+    list of them: `eval.catalogue` knows a scenario's metrics from it before the run)."""
+    def mark(function: Callable) -> Callable:
+        function.names = names
+        return function
+    return mark
+
+
+def episodes(active: np.ndarray, time_s: np.ndarray, gap_s: float = CONTACT_GAP_S) -> int:
+    """Number of episodes of a boolean series sampled at `time_s` [s]: a start counts once,
+    and so does a run of starts each less than `gap_s` [s] after the last true sample."""
     a = np.asarray(active, dtype=bool)
-    return int(a[0]) + int(np.count_nonzero(a[1:] & ~a[:-1])) if a.size else 0
+    on = np.flatnonzero(a)
+    if not on.size:
+        return 0
+    t = np.asarray(time_s)[on]
+    # A new episode: the first true sample, or one after a gap of false samples longer
+    # than `gap_s`.
+    breaks = (np.diff(on) > 1) & (np.diff(t) > gap_s)
+    return 1 + int(np.count_nonzero(breaks))
 
 
 def kneeling(tel: dict[str, np.ndarray], placed_kneeling: bool = False) -> np.ndarray:
@@ -48,9 +73,10 @@ def mode_starts(mode: np.ndarray) -> list[int]:
 def fall_time(tel: dict[str, np.ndarray], placed_kneeling: bool = False) -> float | None:
     """First time [s] the torso, head or a limb touched the floor, a knee did outside
     the kneeling modes, or the hips sank below `FALL_BASE_HEIGHT_M`; None when the
-    robot never fell."""
+    robot never fell. A knee touching anything but the floor (a tunnel wall) is an
+    unwanted contact (`body_contact_mask`), not a fall."""
     fallen = (tel["contacts_floor_hit"] > 0) | (tel["base_z_m"] < FALL_BASE_HEIGHT_M)
-    fallen |= (tel["contacts_knee"] > 0) & ~kneeling(tel, placed_kneeling)
+    fallen |= (tel["knee_force_n"] > 0.0) & ~kneeling(tel, placed_kneeling)
     idx = np.flatnonzero(fallen)
     return float(tel["time_s"][idx[0]]) if idx.size else None
 
@@ -62,17 +88,49 @@ def body_contact_mask(tel: dict[str, np.ndarray], placed_kneeling: bool = False)
                                          & ~kneeling(tel, placed_kneeling))
 
 
-def support_margins(tel: dict[str, np.ndarray], every: int = 10) -> np.ndarray:
+def support_margins(tel: dict[str, np.ndarray], rows: np.ndarray) -> np.ndarray:
     """Margin [m] of the body CoM's ground projection inside the support polygon of
-    the wheels and pads touching the floor, every `every` cycles."""
+    the wheels and pads touching the floor, at the telemetry row indices `rows`."""
     feet = sorted({k[5:-4] for k in tel if k.startswith("foot_") and k.endswith("_x_m")})
     out = []
-    for i in range(0, len(tel["time_s"]), every):
+    for i in rows:
         pts = [(tel[f"foot_{f}_x_m"][i], tel[f"foot_{f}_y_m"][i]) for f in feet
                if tel[f"foot_{f}_z_m"][i] < FOOT_CONTACT_Z_M]
         com = np.array((tel["com_world_x_m"][i], tel["com_world_y_m"][i]))
         out.append(support_margin(np.asarray(pts).reshape(-1, 2), com))
-    return np.asarray(out)
+    return np.asarray(out, dtype=float)
+
+
+MARGIN_EVERY = 10
+"""The support margin is evaluated every this many cycles (10 ms)."""
+
+
+def static_support(tel: dict[str, np.ndarray], placed_kneeling: bool = False
+                   ) -> tuple[np.ndarray, np.ndarray]:
+    """Times [s] and support margins [m] (`support_margins`) over the statically stable
+    phases (`static_phases`), every `MARGIN_EVERY` cycles."""
+    rows = np.flatnonzero(static_phases(tel, placed_kneeling))
+    rows = rows[rows % MARGIN_EVERY == 0]
+    return tel["time_s"][rows], support_margins(tel, rows)
+
+
+def static_phases(tel: dict[str, np.ndarray], placed_kneeling: bool = False) -> np.ndarray:
+    """Cycles in which the robot stands statically on its contacts: the `STATIC_MODES`,
+    and kneeling from the first knee touch of the floor on (before it, kneeling down
+    balances on the wheels and falls onto the knees); with `placed_kneeling` also the
+    cycles before the first mode change."""
+    mode = tel["mode"]
+    out = np.isin(mode, list(STATIC_MODES))
+    starts = mode_starts(mode)
+    knees = tel["knee_force_n"] > 0.0
+    for a, b in zip(starts, [*starts[1:], len(mode)], strict=True):
+        if mode[a] == Mode.KNEEL.value:
+            down = np.flatnonzero(knees[a:b])
+            if down.size:
+                out[a + down[0]:b] = True
+    if placed_kneeling:
+        out[: starts[1] if len(starts) > 1 else len(out)] = True
+    return out
 
 
 def mode_changes(tel: dict[str, np.ndarray]) -> list[dict[str, Any]]:
@@ -82,18 +140,32 @@ def mode_changes(tel: dict[str, np.ndarray]) -> list[dict[str, Any]]:
     return [{"t": float(tel["time_s"][i]), "mode": str(mode[i])} for i in idx]
 
 
+@declares("fell", "fall_time_s", "body_contacts", "modes", "drift_m",
+          "static_support_margin_min_m", "pitch_max_abs_rad", "torso_pitch_final_rad")
 def generic_metrics(tel: dict[str, np.ndarray], placed_kneeling: bool = False) -> dict[str, Any]:
-    """Metrics every run reports (`placed_kneeling`: see `kneeling`)."""
+    """Metrics every run reports (`placed_kneeling`: see `kneeling`):
+
+    - `fell`, `fall_time_s`: whether and when it fell (`fall_time`) [s];
+    - `body_contacts`: episodes of unwanted contact (`body_contact_mask`, `episodes`);
+    - `modes`: the mode log [{t, mode}];
+    - `drift_m`: farthest the body CoM got from where it started, in the plane [m];
+    - `static_support_margin_min_m`: least margin of the body CoM's ground projection
+      inside the support polygon of the wheels and pads on the floor, over the
+      statically stable phases (`static_phases`) [m]; None without one;
+    - `pitch_max_abs_rad`: largest CoM tilt theta about the wheel axis [rad];
+    - `torso_pitch_final_rad`: the torso's pitch at the end [rad].
+    """
+    t = tel["time_s"]
     t_fall = fall_time(tel, placed_kneeling)
     com_xy = np.column_stack((tel["com_world_x_m"], tel["com_world_y_m"]))
-    margins = support_margins(tel)
+    _, margins = static_support(tel, placed_kneeling)
     return {
         "fell": t_fall is not None,
         "fall_time_s": t_fall,
-        "body_contacts": episodes(body_contact_mask(tel, placed_kneeling)),
+        "body_contacts": episodes(body_contact_mask(tel, placed_kneeling), t),
         "modes": mode_changes(tel),
         "drift_m": float(np.linalg.norm(com_xy - com_xy[0], axis=1).max()),
-        "support_margin_min_m": float(margins.min()),
+        "static_support_margin_min_m": float(margins.min()) if margins.size else None,
         "pitch_max_abs_rad": float(np.abs(tel["theta_rad"]).max()),
         "torso_pitch_final_rad": float(tel["torso_pitch_rad"][-1]),
     }

@@ -15,19 +15,13 @@ from typing import Any
 import numpy as np
 
 from wheelleg.control.events import Event, EventList, EventSink
-from wheelleg.eval.balance_metrics import (
-    height_metrics,
-    model_height_metrics,
-    push_metrics,
-    tracking_metrics,
-)
-from wheelleg.eval.kneel_metrics import kneel_metrics, motion_metrics
-from wheelleg.eval.metrics import generic_metrics, support_margins
+from wheelleg.eval.catalogue import scenario_metrics
+from wheelleg.eval.drive_metrics import drive_metrics, rated_torques
+from wheelleg.eval.metrics import generic_metrics, static_support
 from wheelleg.eval.records import SCENARIO_FILE
 from wheelleg.eval.scenario_supervisor import start_posture, supervisor
-from wheelleg.eval.standup_metrics import liftoff_times, standup_metrics
+from wheelleg.eval.standup_metrics import liftoff_times
 from wheelleg.eval.telemetry import TelemetryWriter, read_telemetry
-from wheelleg.eval.tunnel_metrics import tunnel_metrics
 from wheelleg.loop import Progress, Realtime, RunLoop, stop_on_signals
 from wheelleg.models.kneel import stable_region
 from wheelleg.operator.timeline import Timeline
@@ -39,8 +33,6 @@ from wheelleg.viz.plots import plot_run, plot_support_margin
 from wheelleg.viz.standup_plots import plot_standup
 from wheelleg.viz.video import VideoOptions, VideoRecorder
 
-MOTION_REQUESTS = {"crawl_to_kneel", "kneel_to_crawl", "stand"}
-"""Requests that may play the motion library (`stand` from crawling kneels first)."""
 ARTIFACTS = ("metrics.json", "scenario.yaml", "telemetry.parquet", "events.jsonl", "plots",
              "video.mp4", "telemetry.rrd", "telemetry.mcap", "replay.json")
 """What a run (or `wheelleg export` or `wheelleg replay` from it) writes into its folder."""
@@ -140,40 +132,18 @@ def run_scenario(scenario: Scenario, out_dir: Path, seed: int | None = None,
 
 def write_plots(tel: dict[str, np.ndarray], out: Path, scenario: Scenario) -> None:
     """The run's figures, with what only evaluation knows: the true robot's kneeling
-    stable region, the support margin over the contacts of the motion library, and the
+    stable region, the support margin over the statically stable phases, and the
     stand-up's (Figure 18) with the lift-offs the controller logged."""
     requests = {e.request for e in scenario.operator.timeline}
     region = stable_region(true_params(scenario)) if "kneel" in requests else None
-    plot_run(tel, out, scenario, region)
-    if requests & MOTION_REQUESTS:
-        every = 10
-        plot_support_margin(tel["time_s"][::every], support_margins(tel, every),
-                            out / "support_margin.png", scenario.name)
+    plot_run(tel, out, scenario, region, rated_torques(tel, scenario))
+    t, margins = static_support(tel, placed_kneeling=scenario.robot.initial.pose == "kneel")
+    if margins.size:
+        plot_support_margin(tel["time_s"], t, margins, out / "support_margin.png",
+                            scenario.name)
     events = out.parent / "events.jsonl"
     if "stand" in requests and events.exists():
         plot_standup(tel, liftoff_times(events), out, f"{scenario.name}: {scenario.description}")
-
-
-def scenario_metrics(tel: dict[str, np.ndarray], scenario: Scenario) -> dict[str, Any]:
-    """The metrics a scenario's content calls for: tracking when the operator commands
-    speed or yaw rate, CoM height when it commands heights, pushes when there are any."""
-    entries = scenario.operator.timeline
-    out: dict[str, Any] = {}
-    if any(e.v_mps is not None or e.yaw_rate_radps is not None for e in entries):
-        out.update(tracking_metrics(tel, scenario))
-    if any(e.com_height_m is not None for e in entries):
-        out.update(height_metrics(tel, scenario))
-        out.update(model_height_metrics(tel, scenario))
-    if scenario.disturbances.pushes:
-        out.update(push_metrics(tel, scenario))
-    if scenario.world.tunnels:
-        out.update(tunnel_metrics(tel, scenario))
-    requests = {e.request for e in entries}
-    if "kneel" in requests:
-        out.update(kneel_metrics(tel, scenario))
-    if requests & MOTION_REQUESTS:
-        out.update(motion_metrics(tel, scenario))
-    return out
 
 
 def prepare(scenario: Scenario, seed: int | None = None,
@@ -220,9 +190,8 @@ def _simulate(scenario: Scenario, out_dir: Path, seed: int, events: EventLog,
         recorder.close()
     tel = read_telemetry(out_dir / "telemetry.parquet")
     out = generic_metrics(tel, placed_kneeling=scenario.robot.initial.pose == "kneel")
-    out.update(scenario_metrics(tel, scenario))
-    if any(e.request == "stand" for e in scenario.operator.timeline):
-        out.update(standup_metrics(tel, scenario, out_dir / "events.jsonl"))
+    out.update(drive_metrics(tel, scenario))
+    out.update(scenario_metrics(tel, scenario, out_dir / "events.jsonl"))
     cycles_us = loop.cycle_ns / 1e3
     out.update({
         "completed": done == n_steps,

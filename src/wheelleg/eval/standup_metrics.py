@@ -2,8 +2,8 @@
 telemetry and, for the controller's own QP statistics, the run's event log.
 
 Columns used: `time_s`, `mode`, `com_x_m`, `com_z_m`, `com_vx_mps`, `theta_dot_radps`
-(the body CoM in Sigma_w and the CoM tilt rate, truth), `contacts_knee`, and the joint
-angles and torso attitude for the height the robot measures (`model_com_height`).
+(the body CoM in Sigma_w and the CoM tilt rate, truth), `contacts_knee`, `axle_x_m`,
+`axle_y_m`.
 """
 
 from __future__ import annotations
@@ -16,8 +16,8 @@ from typing import Any
 import numpy as np
 
 from wheelleg.control.types import Mode, Request
-from wheelleg.eval.balance_metrics import HEIGHT_WINDOW_S, model_com_height
-from wheelleg.eval.metrics import episodes, mode_starts
+from wheelleg.eval.balance_metrics import HEIGHT_WINDOW_S
+from wheelleg.eval.metrics import declares, episodes, mode_starts
 
 STANDUP, BALANCE, KNEEL = Mode.STANDUP.value, Mode.BALANCE.value, Mode.KNEEL.value
 
@@ -55,6 +55,10 @@ def qp_statistics(events_path: Path) -> dict[str, Any]:
             "qp_infeasible_count": failed}
 
 
+@declares("handoff_com_x_m", "handoff_vx_mps", "handoff_pitch_rate_radps",
+          "time_to_balance_s", "liftoff_com_x_m", "distance_after_standup_m",
+          "knee_recontacts", "standup_attempts", "standup_failures", "com_height_end_m",
+          "final_mode", "qp_solve_us", "qp_infeasible_count")
 def standup_metrics(tel: dict[str, np.ndarray], scenario, events_path: Path) -> dict[str, Any]:
     """Experiment 5.4, from ground truth:
 
@@ -69,9 +73,8 @@ def standup_metrics(tel: dict[str, np.ndarray], scenario, events_path: Path) -> 
       the stand-ups;
     - `standup_attempts`, `standup_failures`: stand-ups begun, and those that went back to
       kneeling;
-    - `com_height_end_m`, `com_height_model_end_m`: the CoM height over the run's last
-      `HEIGHT_WINDOW_S`, true and as the robot measures it (the nominal model at the true
-      posture) [m];
+    - `com_height_end_m`: the true body CoM height above the wheel axis, mean over the
+      run's last `HEIGHT_WINDOW_S` [m];
     - `final_mode`;
     - `qp_solve_us` {p50, p99} and `qp_infeasible_count` (`qp_statistics`).
     """
@@ -88,7 +91,7 @@ def standup_metrics(tel: dict[str, np.ndarray], scenario, events_path: Path) -> 
             lift = a + up[0]
             if out["liftoff_com_x_m"] is None:
                 out["liftoff_com_x_m"] = float(tel["com_x_m"][lift])
-            recontacts += episodes(knee[lift:b])
+            recontacts += episodes(knee[lift:b], t[lift:b])
         if b < len(mode) and mode[b] == KNEEL:
             failures += 1
         if b < len(mode) and mode[b] == BALANCE and out["handoff_com_x_m"] is None:
@@ -106,7 +109,6 @@ def standup_metrics(tel: dict[str, np.ndarray], scenario, events_path: Path) -> 
         "standup_attempts": len(stretches),
         "standup_failures": failures,
         "com_height_end_m": float(tel["com_z_m"][last].mean()),
-        "com_height_model_end_m": model_com_height(tel, last),
         "final_mode": str(mode[-1]),
     })
     out.update(qp_statistics(events_path))

@@ -2,8 +2,8 @@
 
 `telemetry.parquet` is a Parquet dataset directory of closed part files
 (`part-00000.parquet`, ...), each a whole chunk: a run that is killed still leaves
-every finished chunk readable (`pyarrow.parquet.read_table(path)` or
-`pandas.read_parquet(path)` read the directory as one table).
+every finished chunk readable (`pyarrow.parquet.read_table(path)` reads the directory
+as one table, `read_telemetry` as numpy columns).
 
 A row holds what the run loop knew (time, mode, the operator's command, the estimate,
 the observation as delivered and the command sent: `eval/records.py`) and the ground

@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from wheelleg.eval.metrics import episodes
+from wheelleg.eval.metrics import declares, episodes
 from wheelleg.scenarios.geometry import polyline_distance, tunnel_polyline
 from wheelleg.scenarios.schema import Scenario
 
@@ -23,17 +23,36 @@ INSIDE_TOL_M = 1e-6
 """A point projecting within this of the entrance or the exit is not inside [m]."""
 
 
+def laterally_symmetric(scenario: Scenario) -> bool:
+    """Nothing can move the robot off a straight centreline: straight tunnels, the robot
+    starting on the first one's centreline along it, perfect sensors, no push, no
+    fault, no sideways CoM offset. Then a lateral error is zero by symmetry (1e-13 of
+    rounding), a number with no meaning."""
+    tunnels = scenario.world.tunnels
+    init, s = scenario.robot.initial, scenario.sensors
+    straight = all(seg.arc_radius_m is None for t in tunnels for seg in t.segments)
+    start = tunnels[0].start if tunnels else None
+    on_line = start is not None and abs(init.yaw_deg - start.yaw_deg) < 1e-9 and abs(
+        -np.sin(np.radians(start.yaw_deg)) * (init.x_m - start.x_m)
+        + np.cos(np.radians(start.yaw_deg)) * (init.y_m - start.y_m)) < 1e-9
+    quiet = not (s.imu_attitude_noise_rad or s.imu_gyro_noise_radps or s.imu_accel_noise_mps2
+                 or s.encoder_noise_rad or s.encoder_velocity_noise_radps
+                 or any(s.imu_gyro_bias_radps))
+    undisturbed = not scenario.disturbances.pushes and not scenario.disturbances.faults
+    return (straight and on_line and quiet and undisturbed
+            and scenario.robot.perturbation.com_offset_m[1] == 0.0)
+
+
+@declares("passed", "tunnel_contacts", "min_clearance_m", "lateral_error_max_m", "time_s")
 def tunnel_metrics(tel: dict[str, np.ndarray], scenario: Scenario) -> dict[str, Any]:
     """`passed` (the whole robot beyond the exit of the last tunnel), `tunnel_contacts`
-    (contact episodes of any robot geom with a tunnel), `min_clearance_m` (least gap
-    between the robot's highest point and the ceiling of a tunnel under way [m]),
-    `lateral_error_max_m` (largest distance of the body CoM from the centreline while
-    the CoM is between entrance and exit [m]), `time_s` (from the first entrance to the
-    last exit [s]; None when not passed). NaN where a tunnel was never under way.
-    Empty for a scenario without tunnels."""
+    (contact episodes of any robot geom with a tunnel, `episodes`), `min_clearance_m`
+    (least gap between the robot's highest point and the ceiling of a tunnel under way
+    [m]), `lateral_error_max_m` (largest distance of the body CoM from the centreline
+    while the CoM is between entrance and exit [m]; None when `laterally_symmetric`),
+    `time_s` (from the first entrance to the last exit [s]; None when not passed).
+    NaN where a tunnel was never under way. For scenarios with tunnels."""
     tunnels = scenario.world.tunnels
-    if not tunnels:
-        return {}
     t = tel["time_s"]
     com = np.column_stack((tel["com_world_x_m"], tel["com_world_y_m"]))
     gaps, lateral = [], []
@@ -53,8 +72,9 @@ def tunnel_metrics(tel: dict[str, np.ndarray], scenario: Scenario) -> dict[str, 
     out = out[out > entered[0]] if entered.size else out[:0]
     return {
         "passed": bool(out.size),
-        "tunnel_contacts": episodes(tel["contacts_tunnel"] > 0),
+        "tunnel_contacts": episodes(tel["contacts_tunnel"] > 0, t),
         "min_clearance_m": min(gaps, default=float("nan")),
-        "lateral_error_max_m": max(lateral, default=float("nan")),
+        "lateral_error_max_m": None if laterally_symmetric(scenario)
+        else max(lateral, default=float("nan")),
         "time_s": float(t[out[0]] - t[entered[0]]) if out.size else None,
     }

@@ -114,7 +114,15 @@ class JointSpec:
     range_rad: tuple[float, float]
     """Joint range [rad] (paper, Table 1); +-inf for continuous wheels."""
     torque_max_nm: float
-    """Peak torque of the drive at the joint [N m] (assumed, see `Joints`)."""
+    """Peak torque of the drive at the joint [N m]: what it gives for a short time
+    (assumed, see the drive assumptions below)."""
+    torque_rated_nm: float
+    """Rated (continuous) torque [N m]: what it gives for ever without overheating
+    (assumed, see the drive assumptions below)."""
+    thermal_tau_s: float
+    """Time constant of the drive's thermal model [s]: its I^2 t state follows
+    (tau / tau_rated)^2 through a first-order lag of this time constant, and the drive
+    folds back towards the rated torque as the state reaches 1 (sim/drives.py)."""
     speed_max_radps: float
     """No-load joint speed [rad/s]; the available torque falls to zero there (assumed)."""
     armature_kgm2: float
@@ -138,10 +146,11 @@ class ElbowTorqueCurve:
     The screw's lever arm on the forearm changes with the elbow angle: at the motor's
     rated output the elbow gives more than 45 N m only between 50 and 110 degrees
     (Figure 4). Modelled as a parabola in the angle through those two points (assumed
-    shape). The drive's short-term peak, which is the limit the simulation enforces, is
-    `peak_over_rated` times the rated curve (assumed: the crawling posture keeps the
-    forearms level with the elbows at 110-150 degrees, where the rated torque alone
-    could not carry the front of the robot).
+    shape). This is the rated (continuous) curve; the drive's short-term peak is
+    `peak_over_rated` times it (assumed), allowed for as long as its thermal model lets
+    (sim/drives.py). The crawling posture keeps the forearms level with the elbows at
+    110-150 degrees, where holding the front of the robot takes more than the rated
+    torque: see the crawl heights in the README for how long each can be held.
     """
 
     rated_best_nm: float = 50.0
@@ -178,31 +187,46 @@ class ElbowTorqueCurve:
 # the knee (through the linkage) hold a 55 kg robot in a deep squat with margin. Hub
 # motors are direct drive: 40 N m gives 0.6 g of acceleration authority for balancing.
 # Speeds: 12 rad/s for the leg reducers, 40 rad/s (5 m/s) for the hub motors.
-_LEG = dict(speed_max_radps=12.0, armature_kgm2=0.05, damping_nms=0.5)
-_ARM = dict(speed_max_radps=8.0, armature_kgm2=0.02, damping_nms=0.3)
-_WHEEL = dict(speed_max_radps=40.0, armature_kgm2=0.0, damping_nms=0.02)
+# Rated torques: a frameless motor's peak is some 3 times what it carries continuously
+# (its winding's copper loss grows with the square of the current), so each drive's
+# rated torque is about a third of its peak. Thermal time constants: a minute for the
+# leg motors, potted in the pelvis's aluminium, and the hub motors, whose rims are their
+# heat sinks (3 times rated is then allowed for 7 s from cold: -tau ln(1 - 1/9));
+# two minutes for the arm drives, small motors geared down behind ball screws and
+# reducers, whose gearboxes' mass warms with them (3 times rated for 14 s).
+_LEG = dict(speed_max_radps=12.0, armature_kgm2=0.05, damping_nms=0.5, thermal_tau_s=60.0)
+_ARM = dict(speed_max_radps=8.0, armature_kgm2=0.02, damping_nms=0.3, thermal_tau_s=120.0)
+_WHEEL = dict(speed_max_radps=40.0, armature_kgm2=0.0, damping_nms=0.02, thermal_tau_s=60.0)
 
 
 def _leg_joints(side: str) -> list[JointSpec]:
     return [
-        JointSpec(f"{side}_hip_roll", _deg(-20, 60), 150.0, **_LEG),
-        JointSpec(f"{side}_hip_pitch", _deg(-90, 30), 200.0, **_LEG),
-        JointSpec(f"{side}_knee", _deg(0, 135), 250.0, **_LEG),
-        JointSpec(f"{side}_wheel", (-INF, INF), 40.0, **_WHEEL),
+        # Rated: a third of the peak; crawling turns take some 10 N m (45 N m at most).
+        JointSpec(f"{side}_hip_roll", _deg(-20, 60), 150.0, 50.0, **_LEG),
+        # Rated: 70 N m carries the torso crawling at any height (some 50 N m).
+        JointSpec(f"{side}_hip_pitch", _deg(-90, 30), 200.0, 70.0, **_LEG),
+        # Rated: 90 N m holds the 0.48 m balanced squat (64 N m) for ever.
+        JointSpec(f"{side}_knee", _deg(0, 135), 250.0, 90.0, **_LEG),
+        # Rated: 15 N m, both wheels together push the robot at 0.4 g for ever.
+        JointSpec(f"{side}_wheel", (-INF, INF), 40.0, 15.0, **_WHEEL),
     ]
 
 
 def _arm_joints(side: str) -> list[JointSpec]:
+    curve = ElbowTorqueCurve()
     return [
-        JointSpec(f"{side}_shoulder_pitch", _deg(-90, 90), 80.0, **_ARM),
-        JointSpec(f"{side}_shoulder_roll", _deg(0, 80), 60.0, **_ARM),
-        JointSpec(f"{side}_elbow", _deg(30, 150), ElbowTorqueCurve().peak_nm, **_ARM),
+        # Rated: a third of the peak, the arm's share of the crawling robot (some 17 N m).
+        JointSpec(f"{side}_shoulder_pitch", _deg(-90, 90), 80.0, 27.0, **_ARM),
+        JointSpec(f"{side}_shoulder_roll", _deg(0, 80), 60.0, 20.0, **_ARM),
+        # The elbow's limits follow Figure 4's curve (`ElbowTorqueCurve`); these are its
+        # best values.
+        JointSpec(f"{side}_elbow", _deg(30, 150), curve.peak_nm, curve.rated_best_nm, **_ARM),
     ]
 
 
 def _wrist_wheel(side: str) -> JointSpec:
     return JointSpec(
-        f"{side}_wrist_wheel", (-INF, INF), 0.0, speed_max_radps=INF,
+        f"{side}_wrist_wheel", (-INF, INF), 0.0, 0.0, thermal_tau_s=INF, speed_max_radps=INF,
         armature_kgm2=0.0, damping_nms=0.002, actuated=False,
     )
 
@@ -334,6 +358,11 @@ class RobotParams:
 
 DEFAULT = RobotParams()
 """The nominal robot."""
+
+DRIVE_FOLDBACK_START = 0.9
+"""A drive's thermal state (1: the winding at its rated temperature rise) at which it
+starts folding its torque limit back from peak towards rated (assumed: the usual I^2 t
+protection, linear to the rated torque at 1, so that it never overheats)."""
 
 SIDE_SIGN = {"left": 1.0, "right": -1.0}
 """+1 on the left (y > 0), -1 on the right."""

@@ -118,8 +118,6 @@ class FaultInjector:
         """This cycle's encoder position errors [rad]."""
         self.torque_scale = np.ones(N_ACTUATED)
         """Factor on each drive's torque limit now [-]."""
-        self._inv_scale = np.ones(N_ACTUATED)
-        self._cmd = Command()
 
     # -- time -----------------------------------------------------------------------
 
@@ -184,9 +182,6 @@ class FaultInjector:
             elif f.kind == "actuator_saturation":
                 s *= f.torque_scale
         self._scaled = bool((s != 1.0).any())
-        # A drive at 0 % gives no torque: its command is zeroed rather than divided by 0.
-        np.divide(1.0, s, out=self._inv_scale, where=s > 0.0)
-        self._inv_scale[s <= 0.0] = 0.0
 
     def _draw_encoders(self) -> None:
         off = self.q_offset
@@ -227,15 +222,4 @@ class FaultInjector:
         self.tick(self._data.time)
         if self._encoders:
             q = q + self.q_offset
-        if not self._scaled:
-            return drives.torques(cmd, q, dq)
-        # Limited to s times its limits [lo, hi] (lo <= 0 <= hi), a drive gives
-        # clip(tau, s lo, s hi) = s clip(tau / s, lo, hi), and tau is linear in
-        # (tau_ff, kp, kd): so the drive model itself, speed curve and elbow screw
-        # included, computes the weakened torque (and its `saturated` flags).
-        c, inv = self._cmd, self._inv_scale
-        np.multiply(cmd.tau_ff, inv, out=c.tau_ff)
-        np.multiply(cmd.kp, inv, out=c.kp)
-        np.multiply(cmd.kd, inv, out=c.kd)
-        c.q_ref, c.dq_ref = cmd.q_ref, cmd.dq_ref
-        return drives.torques(c, q, dq) * self.torque_scale
+        return drives.torques(cmd, q, dq, self.torque_scale if self._scaled else None)

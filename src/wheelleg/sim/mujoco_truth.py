@@ -53,6 +53,7 @@ class MujocoTruth(Truth):
                                     self.geoms, sim.scenario.world.tunnels)
         n = CHUNK_ROWS
         self._tau = np.zeros((n, len(ACTUATED)))
+        self._heat = np.zeros((n, len(ACTUATED)))
         self._sens = np.zeros((n, m.nsensordata))
         self._xpos = np.zeros((n, m.nbody, 3))
         self._com = np.zeros((n, 3))
@@ -62,6 +63,7 @@ class MujocoTruth(Truth):
     def capture(self, row: int) -> None:
         d = self.sim.data
         self._tau[row] = self.sim.tau
+        self._heat[row] = self.sim.drives.heat
         self._sens[row] = d.sensordata
         self._xpos[row] = d.xpos
         self._com[row] = d.subtree_com[self.robot_body]
@@ -119,7 +121,8 @@ class MujocoTruth(Truth):
         # Contact forces come from the constraint solve of the step before the row's
         # time: this column lags the others by one 1 ms cycle.
         knee_force = -sens[:, sim.knee_force_z].sum(1)
-        rows = TrueRows(tau=self._tau[:n], quat=sens[:, sim.sensor_slice["imu_quat"]],
+        rows = TrueRows(tau=self._tau[:n], heat=self._heat[:n],
+                        quat=sens[:, sim.sensor_slice["imu_quat"]],
                         q=sens[:, sim.sensor_slice["q"]], dq=sens[:, sim.sensor_slice["dq"]],
                         bodies=self._xpos[:n, self._bodies], com=self._com[:n],
                         contacts=contacts, knee_force=knee_force, geoms=self._geom[:n])

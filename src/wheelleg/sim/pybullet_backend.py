@@ -456,6 +456,7 @@ class PybulletTruth(Truth):
     def capture(self, row: int) -> None:
         sim, r = self.sim, self._rows
         r.tau[row] = sim.tau
+        r.heat[row] = sim.drives.heat
         r.quat[row] = sim.base_quat
         r.q[row] = sim.q
         r.dq[row] = sim.dq

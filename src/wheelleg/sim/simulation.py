@@ -54,7 +54,8 @@ class Simulation(Robot):
         self.data = mujoco.MjData(self.model)
         m = self.model
         self.dt_s = m.opt.timestep
-        self.drives = Drives(self.params, scenario.robot.perturbation.torque_limit_scale)
+        self.drives = Drives(self.params, scenario.robot.perturbation.torque_limit_scale,
+                             self.dt_s)
         # The drives model the limits; MuJoCo's own clamp must not undercut a stronger robot.
         m.actuator_ctrlrange *= max(1.0, scenario.robot.perturbation.torque_limit_scale)
         # Sensor layout.
@@ -101,6 +102,7 @@ class Simulation(Robot):
                              for p in self._pushes}
         self.tau = np.zeros(N_ACTUATED)
         self._dropped_logged = False
+        self._folded = np.zeros(N_ACTUATED, dtype=bool)
         # None without faults: then the loop pays one `if` in observe and one in apply.
         self.faults = FaultInjector(faults, m, self.data, self.qadr, self.dt_s,
                                     self.rng.spawn(1)[0], self.events) if faults else None
@@ -158,6 +160,8 @@ class Simulation(Robot):
         else:
             self.tau = self.faults.torques(self.drives, cmd, sd[self._q], sd[self._dq])
         self.data.ctrl[:] = self.tau
+        if self.drives.fold_changed:
+            self._fold_events()
 
     def step(self) -> None:
         """Advance one control period, applying any push due now.
@@ -181,6 +185,21 @@ class Simulation(Robot):
         if self.diverged:
             raise RobotStopped("simulation diverged: MuJoCo reset an unsound state; the run "
                                "stops here")
+
+    def _fold_events(self) -> None:
+        """A warning for each drive that starts folding its torque back, an info when
+        it has cooled below the fold-back start again."""
+        d = self.drives
+        for k in np.flatnonzero(d.folded != self._folded):
+            name = d.names[k]
+            if d.folded[k]:
+                self.events.emit(Event(self.data.time, "warning", f"drive {name} folds "
+                                       "back towards its rated torque: too hot",
+                                       {"joint": name, "heat": float(d.heat[k])}))
+            else:
+                self.events.emit(Event(self.data.time, "info", f"drive {name} has cooled: "
+                                       "full torque again", {"joint": name}))
+        self._folded = d.folded.copy()
 
     @property
     def diverged(self) -> bool:

@@ -44,6 +44,8 @@ class TrueRows:
 
     tau: np.ndarray
     """Joint torques applied [N m], (n, 14)."""
+    heat: np.ndarray
+    """The drives' thermal state, (tau / tau_rated)^2 through their thermal lag, (n, 14)."""
     quat: np.ndarray
     """Torso attitude, world from torso (w, x, y, z), (n, 4)."""
     q: np.ndarray
@@ -64,8 +66,9 @@ class TrueRows:
     @classmethod
     def zeros(cls, n: int, shapes: int) -> TrueRows:
         """Preallocated rows for a chunk of `n` cycles."""
-        return cls(np.zeros((n, len(ACTUATED))), np.zeros((n, 4)), np.zeros((n, len(ACTUATED))),
-                   np.zeros((n, len(ACTUATED))), np.zeros((n, 7, 3)), np.zeros((n, 3)),
+        return cls(np.zeros((n, len(ACTUATED))), np.zeros((n, len(ACTUATED))), np.zeros((n, 4)),
+                   np.zeros((n, len(ACTUATED))), np.zeros((n, len(ACTUATED))), np.zeros((n, 7, 3)),
+                   np.zeros((n, 3)),
                    np.zeros((n, len(CONTACT_GROUPS))), np.zeros(n),
                    np.zeros((n, shapes, GEOM_ROW)))
 
@@ -152,6 +155,7 @@ class TruthColumns:
         for k, name in enumerate(ACTUATED):
             cols[f"q_{name}"] = rows.q[:, k].copy()
             cols[f"tau_{name}"] = rows.tau[:, k].copy()
+            cols[f"heat_{name}"] = rows.heat[:, k].copy()
         for side in self.params.sides:
             cols[f"wheel_speed_{side}_radps"] = rows.dq[:, ACTUATED.index(f"{side}_wheel")].copy()
         for k, group in enumerate(CONTACT_GROUPS):

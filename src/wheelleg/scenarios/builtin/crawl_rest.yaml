@@ -11,4 +11,4 @@ expectations:
   - {metric: fell, equals: false}
   - {metric: drift_m, max: 0.01}
   - {metric: body_contacts, max: 0}
-  - {metric: support_margin_min_m, min: 0.0}
+  - {metric: static_support_margin_min_m, min: 0.0}

@@ -16,11 +16,11 @@ operator:
 expectations:
   - {metric: fell, equals: false}
   - {metric: body_contacts, max: 0}
-  - {metric: support_margin_min_m, min: 0.02}
+  - {metric: static_support_margin_min_m, min: 0.02}
   - {metric: handoff_com_x_m, min: -0.005, max: 0.005}
   - {metric: handoff_vx_mps, min: -0.03, max: 0.03}
   - {metric: knee_recontacts, max: 0}
   - {metric: standup_failures, max: 0}
   - {metric: distance_after_standup_m, min: 1.9}
-  - {metric: com_height_model_end_m, min: 0.71, max: 0.73}
+  - {metric: com_height_end_m, min: 0.71, max: 0.73}
   - {metric: final_mode, equals: balance}

@@ -14,7 +14,9 @@ expectations:
   - {metric: fell, equals: false}
   - {metric: body_contacts, max: 0}
   - {metric: wrist_wheel_contacts, max: 0}
-  - {metric: kneel_region_margin_m, min: 0.02}
+  - {metric: kneel_margin_rear_m, min: 0.02}
+  - {metric: kneel_margin_front_m, min: 0.02}
   - {metric: kneel_com_x_m, min: 0.078}
   - {metric: impact_vz_mps, min: -0.5, max: 0.5}
   - {metric: settle_time_s, max: 2.0}
+  - {metric: knee_impact_force_peak_bw, max: 2.5}

@@ -11,5 +11,5 @@ operator:
 expectations:
   - {metric: fell, equals: false}
   - {metric: body_contacts, max: 0}
-  - {metric: support_margin_min_m, min: 0.02}
+  - {metric: static_support_margin_min_m, min: 0.02}
   - {metric: final_mode, equals: crawl}

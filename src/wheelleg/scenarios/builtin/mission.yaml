@@ -42,14 +42,15 @@ expectations:
   - {metric: top_speed_mps, min: 0.9, name: "balanced drive at 1 m/s"}
   - {metric: impact_vz_mps, min: -0.5, max: 0.5}
   - {metric: kneel_com_x_m, min: 0.078}
-  - {metric: kneel_region_margin_m, min: 0.02}
-  - {metric: support_margin_min_m, min: 0.02}
+  - {metric: kneel_margin_rear_m, min: 0.02}
+  - {metric: kneel_margin_front_m, min: 0.02}
+  - {metric: static_support_margin_min_m, min: 0.02}
   - {metric: passed, equals: true}
   - {metric: tunnel_contacts, max: 0}
   - {metric: handoff_com_x_m, min: -0.005, max: 0.005}
   - {metric: handoff_vx_mps, min: -0.03, max: 0.03}
   - {metric: knee_recontacts, max: 0}
   - {metric: standup_failures, max: 0}
-  - {metric: com_height_model_end_m, min: 0.71, max: 0.73}
+  - {metric: com_height_end_m, min: 0.71, max: 0.73}
   - {metric: distance_after_standup_m, min: 1.9}
   - {metric: final_mode, equals: balance}

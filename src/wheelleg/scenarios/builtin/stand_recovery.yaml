@@ -19,4 +19,4 @@ expectations:
   - {metric: handoff_com_x_m, min: -0.005, max: 0.005}
   - {metric: handoff_vx_mps, min: -0.03, max: 0.03}
   - {metric: knee_recontacts, max: 0}
-  - {metric: com_height_model_end_m, min: 0.71, max: 0.73}
+  - {metric: com_height_end_m, min: 0.71, max: 0.73}
