@@ -32,13 +32,15 @@ BELOW: dict[str, set[str]] = {
              "planning", "loop", "viz", "eval"},
     "cli": {"robot", "models", "control", "interface", "scenarios", "sim", "operator",
             "planning", "loop", "viz", "eval", "export"},
+    "__main__": {"cli"},
 }
 """The layers a layer may import (besides itself), bottom to top: the robot's
 description; the paper's models; the controllers; the robot interface; the scenario
 schema (it reads the controllers' tuning); the simulator, the operator and planning
 from the scenario's map, side by side; the run loop (backend-agnostic: no simulator,
 no scenario); figures; evaluation; files for other tools (the model folder, a run's
-recording) and the Gymnasium environments, side by side; the command line."""
+recording) and the Gymnasium environments, side by side; the command line, and
+`python -m wheelleg`, which runs it."""
 MUJOCO_LAYERS = {"sim", "export"}
 """The simulator and the files written for other tools (MJCF, a run's geometry)."""
 MUJOCO_ALLOWED = {"robot/mjcf.py", "viz/video.py", "cli.py"}

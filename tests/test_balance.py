@@ -14,7 +14,6 @@ from wheelleg.models.wheeled_inverted_pendulum import DecoupledLinearization, Wi
 from wheelleg.robot.joints import ACTUATED
 from wheelleg.robot.params import DEFAULT, GRAVITY_MPS2
 from wheelleg.scenarios.schema import Scenario
-from wheelleg.sim.truth import true_params
 
 
 def run(tmp_path, duration: float, **keys):

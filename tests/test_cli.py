@@ -286,7 +286,7 @@ def test_output_paths_that_cannot_be_written_are_one_line(tmp_path, capsys):
     code, _, err = _run_cli(["model", "export", "--format", "urdf", str(missing)], capsys)
     assert code == 2 and "no folder" in _one_line(err) and not missing.parent.exists()
     code, _, err = _run_cli(["model", "export", "--format", "mjcf", str(tmp_path)], capsys)
-    assert code == 2 and "is a folder" in _one_line(err)
+    assert code == 2 and "a folder (the mjcf format writes one file)" in _one_line(err)
 
 
 def test_version_and_python_dash_m():

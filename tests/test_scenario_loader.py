@@ -97,8 +97,12 @@ controllers:
     fall_theta_rad: 0.6
     h_min_m: 0.34
     h_max_m: 0.73
+    stance_max_m: 0.735
     h_step_m: 0.0025
     start_blend_s: 1
+    sway_pitch_rad: 0.003
+    sway_fade_s: 1
+    identify_s: 5
   lqr:
     theta: 100
     wheel_angle: 0.111111
@@ -107,20 +111,45 @@ controllers:
     torque: 0.00390625
     heading: 4
     heading_rate: 1.5625
+  com_height:
+    sway_hz: 3.5
+    band_ratio: 1.5
+    memory_s: 6
+    moving_memory_s: 1.5
+    rolling_radius_m: 0.12665
+    min_pitch_rms_rad: 0.0005
+    residual_max_m: 0.0003
+    hold_s: 2
+    warmup_s: 1
+    offset_max_m: 0.03
+    prior_s: 0.5
+    mass_tau_s: 1
   kneel:
     lower_com_height_m: 0.36
     still_speed_mps: 0.02
     still_rate_radps: 0.02
+    retry_wait_s: 1
+    retry_speed_mps: 0.05
+    retry_rate_radps: 0.05
     tip_angle_rad: 0.15
     tip_s: 0.25
-    fall_s: 0.6
+    fall_s: 0.5
+    fold_lead: 0.15
+    go_capture_m: 0.012
+    stall_capture_m: 0.004
+    abort_capture_m: 0.005
+    abort_fold_max: 0.6
     wheel_kp_nmprad: 300
     wheel_kd_nmsprad: 6
     contact_clearance_m: 0.004
     kneeling_clearance_m: 0.01
-    landing_stiffness: 0.2
-    landing_damping: 2
-    landing_s: 1
+    soften_s: 0.25
+    descent_tau_s: 0.01
+    landing_stiffness: 0.02
+    landing_damping: 0.1
+    catch_s: 0.05
+    catch_damping: 2
+    landing_s: 1.5
     still_com_speed_mps: 0.01
     still_s: 0.2
     fall_timeout_s: 3
@@ -729,7 +758,7 @@ def test_crawl_rest() -> None:
         ("fell", None, None, False),
         ("drift_m", None, 0.01, None),
         ("body_contacts", None, 0, None),
-        ("support_margin_min_m", 0.0, None, None),
+        ("static_support_margin_min_m", 0.0, None, None),
     ]
 
 
@@ -810,6 +839,8 @@ def test_doc_documents_every_key() -> None:
     ({"lqr": {"yaw_lever": 1.0}}, "controllers.lqr.yaw_lever: unknown key"),
     ({"balance": {"h_min_m": 0.5, "h_max_m": 0.45}}, "controllers.balance.h_max_m: must be "
      "above balance.h_min_m (0.5), got 0.45"),
+    ({"balance": {"h_max_m": 0.72, "stance_max_m": 0.71}}, "controllers.balance.stance_max_m: "
+     "must be at least balance.h_max_m (0.72), got 0.71"),
     ({"kneel": {"lower_com_height_m": 0.8}}, "controllers.kneel.lower_com_height_m: must be "
      "within the balanced stances"),
     ({"standup": {"handover": {"com_x_m": 0.0}}}, "controllers.standup.handover.com_x_m: "),

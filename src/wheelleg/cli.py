@@ -51,7 +51,7 @@ def preflight(scenario) -> None:
         key = "torso_height_m" if init.pose == "crawl" else "com_height_m"
         raise BadInput(f"{where}: robot.initial.{key}: {e}") from None
     balance = scenario.controllers.balance
-    for key in ("h_min_m", "h_max_m"):
+    for key in ("h_min_m", "h_max_m", "stance_max_m"):
         h = getattr(balance, key)
         if h is not None:
             try:
@@ -184,10 +184,7 @@ def cmd_export(args: argparse.Namespace) -> int:
         raise BadInput(f"{out}: a folder (the {args.format} format writes one file)")
     if not out.parent.is_dir():
         raise BadInput(f"{out}: no folder {out.parent} to write into")
-    if args.format == "mjcf":
-        text = menagerie_xml(model_spec(scene=True))
-    else:
-        text = urdf_string()
+    text = menagerie_xml(model_spec(scene=True)) if args.format == "mjcf" else urdf_string()
     try:
         out.write_text(text, encoding="utf-8")
     except OSError as e:

@@ -25,7 +25,7 @@ on the model.
 from __future__ import annotations
 
 from bisect import bisect_right
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from math import copysign, cos, pi, sin
 
 import numpy as np
@@ -92,8 +92,6 @@ class BalanceConfig:
     """Once the operator has asked for a CoM height, the sway runs while the robot is
     asked to stand still, until the identifier has learned this long at the current
     stance [s]."""
-    com_height: ComHeightConfig = field(default_factory=ComHeightConfig)
-    """The CoM height identifier's tuning."""
 
 
 _STANCES: dict[tuple, np.ndarray] = {}
@@ -208,7 +206,8 @@ class BalanceController:
 
     def __init__(self, estimator: Estimator, config: BalanceConfig | None = None,
                  dt_s: float = 0.001, events: EventSink | None = None,
-                 weights: LqrWeights = DEFAULT_WEIGHTS) -> None:
+                 weights: LqrWeights = DEFAULT_WEIGHTS,
+                 com_height: ComHeightConfig | None = None) -> None:
         self.estimator = estimator
         self.params = estimator.dyn.params
         self.config = config or BalanceConfig()
@@ -230,11 +229,11 @@ class BalanceController:
         self._t_start = self._t_last = -np.inf
         self._handed_height: float | None = None
         self._keep_asked = False
-        self.com_height = ComHeightIdentifier(estimator.dyn, self.config.com_height, dt_s)
+        self.com_height = ComHeightIdentifier(estimator.dyn, com_height, dt_s)
         """Learns the true minus the model's CoM height (`control/com_height.py`)."""
         self.sway = True
         """The identification sway runs (the kneeling controller stops it)."""
-        self._sway_w = 2 * pi * self.config.com_height.sway_hz
+        self._sway_w = 2 * pi * self.com_height.config.sway_hz
 
     # -- references -----------------------------------------------------------------
 

@@ -42,7 +42,7 @@ starts kneeling), it goes straight to `kneeling`. Everything runs on the `Observ
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from math import hypot, sqrt
 
 import numpy as np
@@ -91,8 +91,9 @@ class KneelConfig:
     pads meet the ground at some 2 body weights (0.6 s: 2.4); slower leaves the torso
     forward and lets gravity speed up the fall (1.3 s: the CoM comes down at 0.5 m/s,
     and the robot rocks back off its knees)."""
-    fold_tilt: tuple[tuple[float, float], ...] = ((0.0, 0.0), (0.4, 0.035), (0.6, 0.073),
-                                                  (0.8, 0.14), (1.0, 0.234))
+    fold_tilt: tuple[tuple[float, float], ...] = field(
+        default=((0.0, 0.0), (0.4, 0.035), (0.6, 0.073), (0.8, 0.14), (1.0, 0.234)),
+        metadata={"tunable": False})
     """(progress of the fold [-], CoM tilt forward since the fall began [rad]) of an
     undisturbed fall (the `kneel` scenario's): the tilt grows slowly while the torso
     swings back, and fast once the legs are folded."""
@@ -107,7 +108,7 @@ class KneelConfig:
     stall_capture_m: float = 0.004
     """... and at which it stops [m]: a pendulum headed this close to the axle hovers
     over it."""
-    abort_capture_m: float = -0.005
+    abort_capture_m: float = 0.005
     """A capture point this far behind the axle means a fall going back [m]: up to
     `abort_fold_max` of the fold, the balance controller takes the robot back and
     kneeling starts again."""
@@ -297,7 +298,7 @@ class KneelController:
                 self._fall_tilt = float(x[IDX["theta_rad"]])
             return cmd
         if self.phase == "fall" and self._fold < c.abort_fold_max \
-                and self.capture_point(x) < c.abort_capture_m:
+                and self.capture_point(x) < -c.abort_capture_m:
             # Pushed back over the axle: the balance controller catches the robot, and
             # kneeling starts again from the lowering.
             self.balance.start(observation)

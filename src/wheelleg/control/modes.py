@@ -34,6 +34,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from wheelleg.control.balance import BalanceConfig, BalanceController
+from wheelleg.control.com_height import ComHeightConfig
 from wheelleg.control.crawl import CrawlConfig, CrawlController
 from wheelleg.control.dead_reckoning import AxleOdometry
 from wheelleg.control.estimator import Estimator
@@ -62,6 +63,8 @@ class ControllerConfigs:
     """Balanced moving on two wheels."""
     lqr: LqrWeights = field(default_factory=LqrWeights)
     """Q and R of the balance LQR (8)."""
+    com_height: ComHeightConfig = field(default_factory=ComHeightConfig)
+    """The balance mode's online identifier of the CoM height."""
     kneel: KneelConfig = field(default_factory=KneelConfig)
     """Kneeling down."""
     crawl: CrawlConfig = field(default_factory=CrawlConfig)
@@ -174,7 +177,8 @@ MODES: dict[Mode, ModeSpec] = {
         start_poses=ANY_POSE),
     Mode.BALANCE: ModeSpec(
         build=lambda c: BalanceController(c.estimator, c.configs.balance, events=c.events,
-                                          weights=c.configs.lqr),
+                                          weights=c.configs.lqr,
+                                          com_height=c.configs.com_height),
         transitions={Request.KNEEL: Transition(Mode.KNEEL)},
         refusals={Request.STAND: "already balancing", Request.CRAWL: "kneel first"},
         needs_imu=True, fall="fall detected", start_poses=("stand", "squat")),

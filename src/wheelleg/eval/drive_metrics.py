@@ -13,7 +13,7 @@ import numpy as np
 from wheelleg.eval.metrics import declares, episodes
 from wheelleg.robot.params import DRIVE_FOLDBACK_START
 from wheelleg.scenarios.schema import Scenario
-from wheelleg.sim.simulation import true_params
+from wheelleg.sim.truth import true_params
 
 
 def rated_torques(tel: dict[str, np.ndarray], scenario: Scenario) -> dict[str, np.ndarray]:

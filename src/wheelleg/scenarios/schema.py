@@ -602,13 +602,17 @@ class Expectation(StrictModel):
 # --- controllers -------------------------------------------------------------------
 
 def _consistent(self: BaseModel) -> BaseModel:
-    """Cross-field checks of the tuning: the balanced stance range, and the kneel's
-    lowering height and the stand-up's target height within it."""
+    """Cross-field checks of the tuning: the balanced stance range (the stance table
+    reaching at least its top), and the kneel's lowering height and the stand-up's
+    target height within it."""
     c = configs(self)
     b = c.balance
     if b.h_max_m <= b.h_min_m:
         raise KeyPathError(("balance", "h_max_m"), f"must be above balance.h_min_m "
                                                    f"({b.h_min_m:g}), got {b.h_max_m:g}")
+    if b.stance_max_m < b.h_max_m:
+        raise KeyPathError(("balance", "stance_max_m"), f"must be at least balance.h_max_m "
+                                                        f"({b.h_max_m:g}), got {b.stance_max_m:g}")
     if b.h_step_m >= b.h_max_m - b.h_min_m:
         raise KeyPathError(("balance", "h_step_m"), f"must be below h_max_m - h_min_m "
                                                     f"({b.h_max_m - b.h_min_m:g} m)")
