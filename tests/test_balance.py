@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from wheelleg.control.balance import BalanceConfig, FlatReference
+from wheelleg.control.types import Mode
 from wheelleg.eval.runner import run_scenario
 from wheelleg.eval.telemetry import read_telemetry
 from wheelleg.models.wheeled_inverted_pendulum import DecoupledLinearization, WipParams
@@ -175,12 +176,9 @@ def test_the_identifier_learns_the_height_error_from_newtons_law():
             "description": "t", "duration_s": 6.0, "operator": {"timeline": timeline},
             "robot": {"initial": {"mode": "balance", "pose": "stand", "com_height_m": 0.72},
                       "perturbation": {"com_offset_m": [0.0, 0.0, dz]}}})
-        sim, supervisor, timeline_ = prepare(sc)
-        for _ in range(6000):
-            obs = sim.observe()
-            sim.apply(supervisor.step(obs, timeline_.at(obs.time_s)))
-            sim.step()
-        identifier = supervisor.balance.com_height
+        loop = prepare(sc)
+        loop.run(6000)
+        identifier = loop.controller.controller(Mode.BALANCE).com_height
         return identifier.offset_m, identifier.learned_s
 
     torso_share = DEFAULT.masses.torso_kg / DEFAULT.masses.body_kg

@@ -6,7 +6,13 @@ import numpy as np
 import pytest
 
 from wheelleg.eval.balance_metrics import push_metrics, tracking_metrics
-from wheelleg.eval.metrics import body_contact_mask, episodes, fall_time, generic_metrics
+from wheelleg.eval.metrics import (
+    LANDING_S,
+    body_contact_mask,
+    episodes,
+    fall_time,
+    generic_metrics,
+)
 from wheelleg.scenarios.schema import Scenario
 
 
@@ -65,10 +71,12 @@ def _feet(tel: dict[str, np.ndarray], n: int, xs: dict[str, float], z: float = 0
 
 def test_the_support_margin_is_over_the_statically_stable_phases_only():
     """Balancing on two wheels (no support area: a negative margin that means nothing),
-    then kneeling down: the margin counts from the knees' touch of the floor."""
-    n = 2000
-    modes = ["balance"] * 500 + ["kneel"] * 1500
-    knee = [0] * 1000 + [1] * 1000
+    then kneeling down: the margin counts once the landing is over, `LANDING_S` after
+    the knees' touch of the floor (the impact rocks the wheels off the floor for a
+    moment); a wheel lifted later counts."""
+    n = 3000
+    modes = ["balance"] * 500 + ["kneel"] * 2500
+    knee = [0] * 1000 + [1] * 2000
     tel = _tel(modes, knee)
     _feet(tel, n, {"wheel": 0.0, "knee": 0.3})
     _feet(tel, n, {"wrist_wheel": 0.5}, z=0.2)  # wrist wheels in the air
@@ -77,9 +85,16 @@ def test_the_support_margin_is_over_the_statically_stable_phases_only():
     tel["com_world_x_m"] = np.full(n, 0.1)
     tel["com_world_y_m"] = np.zeros(n)
     tel["theta_rad"] = tel["torso_pitch_rad"] = np.zeros(n)
+    landing = slice(1000, 1000 + round(0.8 * LANDING_S / 0.001))
+    for side in ("left", "right"):  # the touch-down rocks the wheels 8 mm up
+        tel[f"foot_{side}_wheel_z_m"][landing] = 0.008
     m = generic_metrics(tel)
     # Kneeling on wheels (x = 0) and pads (x = 0.3): the CoM at x = 0.1 is 0.1 m inside.
     assert m["static_support_margin_min_m"] == pytest.approx(0.1)
+    # Rocked onto its pads after the landing: the CoM is 0.2 m behind their line.
+    for side in ("left", "right"):
+        tel[f"foot_{side}_wheel_z_m"][2500:2600] = 0.008
+    assert generic_metrics(tel)["static_support_margin_min_m"] == pytest.approx(-0.2)
     tel["mode"][:] = "balance"
     assert generic_metrics(tel)["static_support_margin_min_m"] is None
 

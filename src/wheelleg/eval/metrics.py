@@ -25,7 +25,11 @@ KNEELING_MODES = {Mode.KNEEL.value, Mode.CRAWL_TO_KNEEL.value, Mode.KNEEL_TO_CRA
 STATIC_MODES = {Mode.HOLD.value, Mode.CRAWL.value, Mode.CRAWL_TO_KNEEL.value,
                 Mode.KNEEL_TO_CRAWL.value}
 """Modes that stand statically on their contacts throughout; kneeling does so once the
-knees are down (`static_phases`)."""
+knees are down and the landing is over (`static_phases`)."""
+LANDING_S = 0.5
+"""Kneeling is statically stable from this long after the knees' first touch of the
+floor [s]: the impact rocks the robot on its pads, lifting the wheels for some 0.1-0.2 s,
+and the torso swings onto the pads for some 0.3 s."""
 CONTACT_GAP_S = 0.2
 """A contact that lets go for less than this before it touches again is one episode
 [s]: a part rubbing along a wall bounces on and off it every few milliseconds."""
@@ -116,18 +120,18 @@ def static_support(tel: dict[str, np.ndarray], placed_kneeling: bool = False
 
 def static_phases(tel: dict[str, np.ndarray], placed_kneeling: bool = False) -> np.ndarray:
     """Cycles in which the robot stands statically on its contacts: the `STATIC_MODES`,
-    and kneeling from the first knee touch of the floor on (before it, kneeling down
-    balances on the wheels and falls onto the knees); with `placed_kneeling` also the
-    cycles before the first mode change."""
+    and kneeling from `LANDING_S` after the first knee touch of the floor on (before
+    it, kneeling down balances on the wheels, falls onto the knees and lands); with
+    `placed_kneeling` also the cycles before the first mode change."""
     mode = tel["mode"]
     out = np.isin(mode, list(STATIC_MODES))
     starts = mode_starts(mode)
-    knees = tel["knee_force_n"] > 0.0
+    t, knees = tel["time_s"], tel["knee_force_n"] > 0.0
     for a, b in zip(starts, [*starts[1:], len(mode)], strict=True):
         if mode[a] == Mode.KNEEL.value:
             down = np.flatnonzero(knees[a:b])
             if down.size:
-                out[a + down[0]:b] = True
+                out[a:b] |= t[a:b] >= t[a + down[0]] + LANDING_S
     if placed_kneeling:
         out[: starts[1] if len(starts) > 1 else len(out)] = True
     return out
