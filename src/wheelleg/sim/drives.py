@@ -45,7 +45,9 @@ class Drives:
         self.folded = np.zeros(len(joints), dtype=bool)
         """Drives folding their limit back (heat past `DRIVE_FOLDBACK_START`)."""
         self.fold_changed = False
-        """`folded` changed in the last cycle."""
+        """`folded` changed in the last cycle ..."""
+        self.was_folded = np.zeros(len(joints), dtype=bool)
+        """... from this, the cycle before's."""
         self.nonfinite = False
         """The last command had a non-finite entry (dropped to zero torque)."""
         self._peak = self.tau_max.copy()
@@ -55,7 +57,6 @@ class Drives:
         self._fold_span = 1.0 - DRIVE_FOLDBACK_START
         self._tau, self._lo, self._hi, self._fade, self._w = (np.zeros(len(joints))
                                                              for _ in range(5))
-        self._was_folded = np.zeros(len(joints), dtype=bool)
 
     def torques(self, cmd: Command, q: np.ndarray, dq: np.ndarray,
                 scale: np.ndarray | None = None) -> np.ndarray:
@@ -110,8 +111,8 @@ class Drives:
         w -= self.heat
         w *= self._k
         self.heat += w
+        if self.fold_changed:  # the change was reported last cycle
+            self.was_folded[:] = self.folded
         np.greater(self.heat, DRIVE_FOLDBACK_START, out=self.folded)
-        self.fold_changed = not np.array_equal(self.folded, self._was_folded)
-        if self.fold_changed:
-            self._was_folded[:] = self.folded
+        self.fold_changed = not np.array_equal(self.folded, self.was_folded)
         return out

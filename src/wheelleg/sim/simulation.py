@@ -102,7 +102,6 @@ class Simulation(Robot):
                              for p in self._pushes}
         self.tau = np.zeros(N_ACTUATED)
         self._dropped_logged = False
-        self._folded = np.zeros(N_ACTUATED, dtype=bool)
         # None without faults: then the loop pays one `if` in observe and one in apply.
         self.faults = FaultInjector(faults, m, self.data, self.qadr, self.dt_s,
                                     self.rng.spawn(1)[0], self.events) if faults else None
@@ -190,7 +189,7 @@ class Simulation(Robot):
         """A warning for each drive that starts folding its torque back, an info when
         it has cooled below the fold-back start again."""
         d = self.drives
-        for k in np.flatnonzero(d.folded != self._folded):
+        for k in np.flatnonzero(d.folded != d.was_folded):
             name = d.names[k]
             if d.folded[k]:
                 self.events.emit(Event(self.data.time, "warning", f"drive {name} folds "
@@ -199,7 +198,6 @@ class Simulation(Robot):
             else:
                 self.events.emit(Event(self.data.time, "info", f"drive {name} has cooled: "
                                        "full torque again", {"joint": name}))
-        self._folded = d.folded.copy()
 
     @property
     def diverged(self) -> bool:
