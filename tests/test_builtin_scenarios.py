@@ -53,8 +53,11 @@ def test_mission_goes_round_the_mode_cycle_through_the_passage(tmp_path):
     # Drives within their ratings' thermal limits: the crawling elbows (1.5-1.9 times
     # rated) warm towards, not past, the fold-back.
     assert m["drive_foldbacks"] == 0 and 0.5 < m["drive_heat_max"] < 0.9
-    # No yaw-rate command: its tracking error does not apply.
+    # No yaw-rate command: its tracking error does not apply. The passage curves, so a
+    # lateral error does, and the crawl keeps the CoM within 0.1 m of the centreline of
+    # the 0.8 m wide passage (52 mm on 2026-12-18).
     assert m["yaw_rate_rmse_radps"] is None
+    assert 0.0 < m["lateral_error_max_m"] < 0.1
     assert m["passed"] and m["tunnel_contacts"] == 0 and m["body_contacts"] == 0
     assert 0.0 < m["min_clearance_m"] < 0.1  # under a ceiling only 4 cm above its back
     tel = read_telemetry(tmp_path / "telemetry.parquet")

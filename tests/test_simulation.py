@@ -93,16 +93,23 @@ def test_drives_limit_torque_by_speed_and_elbow_angle():
     assert np.all(drives.torques(cmd, q, dq) == 0.0) and drives.nonfinite
 
 
-def _hold(drives: Drives, joint: str, torque_nm: float, q_rad: float, seconds: float,
+HOLD_DT_S = 0.01
+"""Step of the drive model in `_hold` [s]: the thermal time constants are 60-120 s, so
+10 ms cycles follow the I^2 t lag to well within the tests' 1 % (and take a tenth of
+the 1 ms cycles' time)."""
+
+
+def _hold(joint: str, torque_nm: float, q_rad: float, seconds: float,
           ) -> tuple[np.ndarray, np.ndarray]:
     """Ask one drive for `torque_nm` at rest at `q_rad` for `seconds`: (given torque,
-    thermal state) per 1 ms cycle."""
+    thermal state) per `HOLD_DT_S` cycle."""
+    drives = Drives(DEFAULT, dt_s=HOLD_DT_S)
     cmd = Command()
     cmd.tau_ff[INDEX[joint]] = torque_nm
     q, dq = np.zeros(N_ACTUATED), np.zeros(N_ACTUATED)
     q[INDEX[joint]] = q_rad
     out = [(drives.torques(cmd, q, dq)[INDEX[joint]], drives.heat[INDEX[joint]])
-           for _ in range(round(seconds * 1000))]
+           for _ in range(round(seconds / HOLD_DT_S))]
     return np.array([o[0] for o in out]), np.array([o[1] for o in out])
 
 
@@ -116,19 +123,19 @@ def test_a_drive_gives_its_peak_for_a_while_then_folds_back_to_rated():
                                              if j.name == "left_elbow")
     q = radians(147.0)
     rated = curve.rated(q)
-    given, heat = _hold(Drives(DEFAULT), "left_elbow", 1.9 * rated, q, 150.0)
+    given, heat = _hold("left_elbow", 1.9 * rated, q, 150.0)
     h0 = DRIVE_FOLDBACK_START
     cross = h0 + (1 - h0) * (3.0 - 1.9) / (3.0 - 1.0)
-    full = np.flatnonzero(given < 1.9 * rated - 1e-9)[0] / 1000
+    full = np.flatnonzero(given < 1.9 * rated - 1e-9)[0] * HOLD_DT_S
     assert full == pytest.approx(-elbow.thermal_tau_s * np.log(1 - cross / 1.9**2), rel=0.01)
-    assert np.flatnonzero(heat > h0)[0] / 1000 == pytest.approx(
+    assert np.flatnonzero(heat > h0)[0] * HOLD_DT_S == pytest.approx(
         -elbow.thermal_tau_s * np.log(1 - h0 / 1.9**2), rel=0.01)
     assert given[-1] == pytest.approx(rated, rel=0.01) and heat[-1] == pytest.approx(1.0,
                                                                                      abs=0.01)
     # At its rating it holds for ever; at the knee's 64 N m squat (0.7 rated) too.
-    given, heat = _hold(Drives(DEFAULT), "left_elbow", rated, q, 400.0)
+    given, heat = _hold("left_elbow", rated, q, 400.0)
     assert given.min() == pytest.approx(rated) and heat[-1] < 1.0
-    given, heat = _hold(Drives(DEFAULT), "left_knee", 64.0, 0.0, 400.0)
+    given, heat = _hold("left_knee", 64.0, 0.0, 400.0)
     assert given.min() == pytest.approx(64.0) and heat[-1] == pytest.approx((64 / 90) ** 2,
                                                                             rel=0.01)
 
