@@ -151,13 +151,14 @@ def test_a_fold_back_is_an_event_and_a_metric(tmp_path, monkeypatch):
     back, which the run log says and metrics.json counts, with each joint's torque
     against its rating."""
     from wheelleg.eval import runner
+    from wheelleg.sim.engines import make_robot
 
     def hot(*args, **kwargs):  # drives that have already worked hard
-        sim = Simulation(*args, **kwargs)
+        sim = make_robot(*args, **kwargs)
         sim.drives.heat[:] = 0.89
         return sim
 
-    monkeypatch.setattr(runner, "Simulation", hot)
+    monkeypatch.setattr(runner, "make_robot", hot)
     sc = scenario(duration_s=3.0, robot={"initial": {"mode": "hold", "pose": "crawl",
                                                      "torso_height_m": 0.31}})
     result_dir = tmp_path / "run"

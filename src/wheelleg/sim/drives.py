@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from wheelleg.control.events import Event, EventSink
 from wheelleg.control.types import Command
 from wheelleg.robot.joints import INDEX
 from wheelleg.robot.params import DRIVE_FOLDBACK_START, RobotParams
@@ -116,3 +117,16 @@ class Drives:
         np.greater(self.heat, DRIVE_FOLDBACK_START, out=self.folded)
         self.fold_changed = not np.array_equal(self.folded, self.was_folded)
         return out
+
+    def fold_events(self, time: float, events: EventSink) -> None:
+        """A warning for each drive that starts folding its torque back, an info when
+        it has cooled below the fold-back start again (call when `fold_changed`)."""
+        for k in np.flatnonzero(self.folded != self.was_folded):
+            name = self.names[k]
+            if self.folded[k]:
+                events.emit(Event(time, "warning", f"drive {name} folds back towards its "
+                                  "rated torque: too hot",
+                                  {"joint": name, "heat": float(self.heat[k])}))
+            else:
+                events.emit(Event(time, "info", f"drive {name} has cooled: full torque again",
+                                  {"joint": name}))

@@ -172,7 +172,7 @@ class PybulletSimulation(Robot):
                              spinningFriction=0.0, rollingFriction=0.0, restitution=0.0)
         self._build_world()
         self._shapes(tree)
-        self.drives = Drives(p, scenario.robot.perturbation.torque_limit_scale)
+        self.drives = Drives(p, scenario.robot.perturbation.torque_limit_scale, self.dt_s)
         self.sensors = SensorModel(scenario.sensors, self.rng)
         self._raw = np.zeros(RAW_SIZE)
         self._imu_offset = np.asarray(dict(tree.bodies[0].sites)[IMU_SITE], dtype=float)
@@ -338,6 +338,8 @@ class PybulletSimulation(Robot):
         self.tau = self.drives.torques(cmd, self.q, self.dq)
         self.bullet.setJointMotorControlArray(self.robot, self.joints, self.pb.TORQUE_CONTROL,
                                               forces=self.tau.tolist())
+        if self.drives.fold_changed:
+            self.drives.fold_events(self.time, self.events)
 
     def step(self) -> None:
         """Advance one control period, applying any push due now. Raises

@@ -160,7 +160,7 @@ class Simulation(Robot):
             self.tau = self.faults.torques(self.drives, cmd, sd[self._q], sd[self._dq])
         self.data.ctrl[:] = self.tau
         if self.drives.fold_changed:
-            self._fold_events()
+            self.drives.fold_events(self.data.time, self.events)
 
     def step(self) -> None:
         """Advance one control period, applying any push due now.
@@ -184,20 +184,6 @@ class Simulation(Robot):
         if self.diverged:
             raise RobotStopped("simulation diverged: MuJoCo reset an unsound state; the run "
                                "stops here")
-
-    def _fold_events(self) -> None:
-        """A warning for each drive that starts folding its torque back, an info when
-        it has cooled below the fold-back start again."""
-        d = self.drives
-        for k in np.flatnonzero(d.folded != d.was_folded):
-            name = d.names[k]
-            if d.folded[k]:
-                self.events.emit(Event(self.data.time, "warning", f"drive {name} folds "
-                                       "back towards its rated torque: too hot",
-                                       {"joint": name, "heat": float(d.heat[k])}))
-            else:
-                self.events.emit(Event(self.data.time, "info", f"drive {name} has cooled: "
-                                       "full torque again", {"joint": name}))
 
     @property
     def diverged(self) -> bool:
