@@ -30,7 +30,7 @@ from wheelleg.eval.tunnel_metrics import tunnel_metrics
 from wheelleg.scenarios.loader import ScenarioError
 from wheelleg.scenarios.schema import Scenario
 
-RUN_METRICS = ("scenario", "seed", "completed", "success", "sim_time_s", "wall_time_s",
+RUN_METRICS = ("scenario", "seed", "engine", "completed", "success", "sim_time_s", "wall_time_s",
                "realtime_factor", "control_cycle_us", "expectations")
 """What the runner itself writes into every metrics.json."""
 
