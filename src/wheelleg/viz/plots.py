@@ -15,7 +15,7 @@ import numpy as np
 
 from wheelleg.robot.joints import ACTUATED
 from wheelleg.robot.params import DRIVE_FOLDBACK_START
-from wheelleg.viz.style import least_span, save, title
+from wheelleg.viz.style import least_span, legend_beside, save, title
 from wheelleg.viz.tunnel_plots import plot_tunnels
 
 
@@ -98,7 +98,7 @@ def plot_joints(tel: dict[str, np.ndarray], path: Path) -> None:
     ax[1].set_xlabel("time [s]")
     for a in ax:
         a.grid(alpha=0.3)
-        a.legend(loc="center left", bbox_to_anchor=(1.01, 0.5), fontsize=7)
+        legend_beside(a)
     save(fig, path)
 
 
@@ -120,7 +120,7 @@ def plot_drives(tel: dict[str, np.ndarray], path: Path,
     ax[1].set_xlabel("time [s]")
     for a in ax:
         a.grid(alpha=0.3)
-        a.legend(loc="center left", bbox_to_anchor=(1.01, 0.5), fontsize=7)
+        legend_beside(a)
         least_span(a, 1.0)
     ax[1].set_ylim(bottom=0.0)
     save(fig, path)

@@ -1,4 +1,5 @@
-"""What every figure shares: wrapped titles, a least span per axis, saving."""
+"""What every figure shares: wrapped titles, a least span per axis, a legend beside the
+panel, saving."""
 
 from __future__ import annotations
 
@@ -23,6 +24,11 @@ def least_span(ax, span: float) -> None:
     if hi - lo < span:
         mid = 0.5 * (lo + hi)
         ax.set_ylim(mid - span / 2, mid + span / 2)
+
+
+def legend_beside(ax, fontsize: float = 7) -> None:
+    """The legend right of the panel, where a long list of joints hides no data."""
+    ax.legend(loc="center left", bbox_to_anchor=(1.01, 0.5), fontsize=fontsize)
 
 
 def save(fig, path: Path) -> None:
