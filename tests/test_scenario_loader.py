@@ -85,7 +85,7 @@ disturbances:
        spike_rate_hz: 10.0}
     - {kind: joint_weak, t_s: 1.0, duration_s: 1.0, joint: right_knee, torque_scale: 0.5}
 autonomy:
-  enabled: true
+  enabled: false
 controllers:
   balance:
     schedule_period: 5
@@ -337,6 +337,12 @@ def test_name_and_source_are_not_yaml_keys(tmp_path: Path) -> None:
             {"robot": {"perturbation": {"com_offset_m": [0.0, True, 0.0]}}},
             "robot.perturbation.com_offset_m: must be a number, got [0.0, True, 0.0]",
             id="bool-in-vector",
+        ),
+        pytest.param(
+            {"autonomy": {"enabled": True}},
+            "autonomy.enabled: not built yet: the supervisor does not switch modes on its "
+            "own; give the mode requests in operator.timeline",
+            id="autonomy-not-built",
         ),
         pytest.param(
             {"autonomy": {"enabled": 1}},
@@ -596,7 +602,7 @@ def test_full_example_loads_with_its_values(tmp_path: Path) -> None:
     push = s.disturbances.pushes[0]
     assert (push.t_s, push.body, push.force_n) == (2.0, "left_forearm", (80.0, 0.0, -1.0))
     assert (push.duration_s, push.point_m) == (0.1, (0.0, 0.0, 0.25))
-    assert s.autonomy.enabled is True
+    assert s.autonomy.enabled is False
     assert [(e.name, e.metric, e.min, e.max, e.equals) for e in s.expectations] == [
         ("fell", "fell", None, None, False),
         ("speed tracking", "v_rmse_mps", None, 0.05, None),

@@ -527,9 +527,18 @@ class Disturbances(StrictModel):
 
 
 class Autonomy(StrictModel):
-    """Whether the supervisor switches modes from perception on its own."""
+    """Whether the supervisor switches modes from perception on its own: not built yet
+    (issue 17), so only `false` is taken; `true` is refused rather than ignored."""
 
     enabled: bool = Field(False, description="The supervisor switches modes by itself.")
+
+    @field_validator("enabled")
+    @classmethod
+    def _not_built(cls, enabled: bool) -> bool:
+        if enabled:
+            raise KeyPathError((), "not built yet: the supervisor does not switch modes on "
+                                   "its own; give the mode requests in operator.timeline")
+        return enabled
 
 
 # --- expectations ------------------------------------------------------------------
