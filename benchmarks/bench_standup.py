@@ -5,8 +5,8 @@ inside the closed loop of `stand_recovery`.
 
 Prints, over the rounds pooled: each stand-up QP solve [us] (`StandupQp.solve`: the
 cycle's matrices written and quadprog's call), quadprog's call alone [us], the stand-up
-mode's control cycle (the supervisor's `step`) [us], and the host's raw `mj_step` [us]
-with the cycle's p99 in those raw steps, the yardstick of benchmarks/run_all.py.
+mode's control cycle (the supervisor's `step`) [us], and the host's raw `mj_step` [us];
+the first three also in those raw steps, the yardstick of benchmarks/run_all.py.
 """
 
 from __future__ import annotations
@@ -82,11 +82,11 @@ def main() -> None:
     raw = r["host_mj_step_us"]["p50"]
     for name, s in r.items():
         extra = ""
+        if name != "host_mj_step_us":
+            extra = f"  (p50 {s['p50'] / raw:.1f}, p99 {s['p99'] / raw:.1f} raw mj_steps)"
         if name == "qp_solve_us":
             ok = "ok" if s["p99"] <= QP_TARGET_US else "OVER"
-            extra = f"  (p99 <= {QP_TARGET_US:.0f} us: {ok})"
-        if name == "standup_cycle_us":
-            extra = f"  (p99 = {s['p99'] / raw:.1f} raw mj_steps of this host)"
+            extra += f"  (p99 <= {QP_TARGET_US:.0f} us: {ok})"
         print(f"{name:18s} n {s['n']:6d}  p50 {s['p50']:7.1f}  p99 {s['p99']:7.1f}  "
               f"max {s['max']:8.1f}{extra}")
     print(f"load average {os.getloadavg()[0]:.1f}")

@@ -25,12 +25,17 @@ qdd = qdd_ref / w; the weights are meant to weigh, so b carries them.
 Goldfarb-Idnani's dual method (quadprog) takes min 1/2 x'Gx - a'x subject to C'x >= b,
 the first meq rows equalities: here G = A'A (diagonal), a = A'b. quadprog raises
 ValueError when the constraints are inconsistent; that is reported, not raised.
+
+What changes each cycle (the dynamics rows, the right-hand sides, the linear term) is
+written, and the solution's equalities checked, by two numba kernels: as some twenty
+numpy calls on arrays of three to sixteen entries they cost twice quadprog's own solve.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 import quadprog
 
@@ -162,28 +167,60 @@ class StandupQp:
         """X for the state `q` [rad], `dq` [rad/s], the model terms D, C (at `dq`), G of
         (28) and the reference accelerations `qdd_ref` [rad/s^2]."""
         n = self.n
-        M, rhs = self.C, self.rhs
-        M[:n, :n] = C.T
-        M[n:2 * n, :n] = D.T
-        rhs[:n] = -G
-        rhs[n:2 * n] = dq
-        bound = rhs[2 * n:]
-        bound[:] = self._limit
-        rows, i, sign = self._rate_rows
-        bound[rows] -= sign * dq[i]
-        rows, i, sign = self._position_rows
-        bound[rows] -= sign * (q[i] + self.bounds.position_horizon_s * dq[i])
-        a = self._a
-        a[n:2 * n] = self.w2[n:2 * n] * qdd_ref
+        rate_rows, rate_i, rate_sign = self._rate_rows
+        pos_rows, pos_i, pos_sign = self._position_rows
+        _write_cycle(self.C, self.rhs, self._a, C, D, G, q, dq, qdd_ref, self.w2,
+                     self._limit, rate_rows, rate_i, rate_sign, pos_rows, pos_i, pos_sign,
+                     self.bounds.position_horizon_s)
         try:
-            x = quadprog.solve_qp(self.G, a, M, rhs, 2 * n)[0]
+            x = quadprog.solve_qp(self.G, self._a, self.C, self.rhs, 2 * n)[0]
         except ValueError as exc:
             return self._failed(f"quadprog: {exc}")
-        residual = float(np.abs(M[:, :2 * n].T @ x - rhs[:2 * n]).max())
-        if not residual <= self.EQUALITY_TOL * max(1.0, float(np.abs(G).max())):
+        residual, scale = _equality_residual(self.C, self.rhs, x, 2 * n, G)
+        if not residual <= self.EQUALITY_TOL * scale:
             return self._failed(f"the equalities are left {residual:.2g} off")
         return QpResult(True, x[:n], x[n:2 * n], x[2 * n:])
 
     def _failed(self, message: str) -> QpResult:
         nan = np.full(self.n, np.nan)
         return QpResult(False, nan, nan.copy(), nan.copy(), message)
+
+
+@numba.njit(cache=True)
+def _write_cycle(M, rhs, a, C, D, G, q, dq, qdd_ref, w2, limit, rate_rows, rate_i,
+                 rate_sign, pos_rows, pos_i, pos_sign, position_horizon_s):
+    """The cycle's part of quadprog's problem, in place: the dynamics (28) rows of the
+    constraint matrix M (its columns C' and D' over qd and qdd), the equalities'
+    right-hand sides -G and qd_hat, each bound's limit less the state's offset (dq for
+    a rate bound, q + T_q dq for a range bound), and the linear term w^2 qdd_ref."""
+    n = q.size
+    for r in range(n):
+        for c in range(n):
+            M[c, r] = C[r, c]
+            M[n + c, r] = D[r, c]
+        rhs[r] = -G[r]
+        rhs[n + r] = dq[r]
+        a[n + r] = w2[n + r] * qdd_ref[r]
+    for k in range(limit.size):
+        rhs[2 * n + k] = limit[k]
+    for k in range(rate_rows.size):
+        rhs[2 * n + rate_rows[k]] -= rate_sign[k] * dq[rate_i[k]]
+    for k in range(pos_rows.size):
+        i = pos_i[k]
+        rhs[2 * n + pos_rows[k]] -= pos_sign[k] * (q[i] + position_horizon_s * dq[i])
+
+
+@numba.njit(cache=True)
+def _equality_residual(M, rhs, x, meq, G):
+    """The largest residual of the first `meq` constraints (equalities) at x, and the
+    scale it is judged against: the largest gravity term, or 1."""
+    residual = 0.0
+    for j in range(meq):
+        r = -rhs[j]
+        for i in range(x.size):
+            r += M[i, j] * x[i]
+        residual = max(residual, abs(r))
+    scale = 1.0
+    for g in G:
+        scale = max(scale, abs(g))
+    return residual, scale
