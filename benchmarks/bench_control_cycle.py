@@ -1,9 +1,11 @@
 """Control cycle cost per mode: the supervisor's `step` (estimator, mode controller,
-schedule) timed inside the closed loop of a built-in scenario.
+schedule) timed inside the closed loop of a built-in scenario, and beside it the
+estimator's own share (its `update`: the attitude filter, the pendulum state, the pose
+and the prediction over the delay), timed in the same cycles.
 
     .venv/bin/python benchmarks/bench_control_cycle.py [SCENARIO ...] [--seconds S]
 
-Prints p50/p99/max [us] per scenario and mode, and the gain update alone.
+Prints p50/p99/max [us] per scenario and mode, the cycle's and the estimator's.
 """
 
 from __future__ import annotations
@@ -14,26 +16,48 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 import argparse
+import time
 from collections import defaultdict
 
 import numpy as np
 
+from wheelleg.control.types import Observation
 from wheelleg.eval.runner import prepare
+from wheelleg.loop import RunLoop
 from wheelleg.scenarios import load_scenario
 
 
-def cycles(name: str, seconds: float) -> dict[str, np.ndarray]:
-    """Per-mode cycle times [us] over the first `seconds` of scenario `name`: the run
-    loop's own timing of the supervisor, by the mode whose controller ran."""
+def cycles(name: str, seconds: float) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """Per-mode cycle times and the estimator's share of them [us] over the first
+    `seconds` of scenario `name`: the run loop's own timing of the supervisor, and the
+    estimator's `update` timed inside it, by the mode whose controller ran."""
     scenario = load_scenario(name)
     loop = prepare(scenario)
+    estimator = loop.controller.estimator
+    update = estimator.update
+    spent: list[int] = []
+    now = [0]
+
+    def timed(observation: Observation) -> np.ndarray:  # wherever a controller calls it
+        t0 = time.perf_counter_ns()
+        x = update(observation)
+        now[0] += time.perf_counter_ns() - t0
+        return x
+
+    def record(lp: RunLoop) -> None:
+        modes.append(lp.controller.mode.value)
+        spent.append(now[0])
+        now[0] = 0
+
+    estimator.update = timed
     modes: list[str] = []
-    loop.after_command.append(lambda lp: modes.append(lp.controller.mode.value))
+    loop.after_command.append(record)
     loop.run(round(min(seconds, scenario.duration_s) / loop.robot.dt_s))
-    out: dict[str, list[float]] = defaultdict(list)
-    for mode, ns in zip(modes, loop.cycle_ns, strict=True):
-        out[mode].append(ns / 1e3)
-    return {m: np.asarray(v) for m, v in out.items()}
+    out: dict[str, tuple[list[float], list[float]]] = defaultdict(lambda: ([], []))
+    for mode, ns, est in zip(modes, loop.cycle_ns, spent, strict=True):
+        out[mode][0].append(ns / 1e3)
+        out[mode][1].append(est / 1e3)
+    return {m: (np.asarray(c), np.asarray(e)) for m, (c, e) in out.items()}
 
 
 def main() -> None:
@@ -41,12 +65,14 @@ def main() -> None:
     ap.add_argument("scenarios", nargs="*", default=["balance_drive", "standup_height"])
     ap.add_argument("--seconds", type=float, default=10.0, help="simulated time per scenario")
     args = ap.parse_args()
-    print(f"{'scenario':18s} {'mode':10s} {'cycles':>7s} {'p50 us':>8s} {'p99 us':>8s} "
-          f"{'max us':>8s}")
+    print(f"{'':37s}{'cycle':^27s}  {'estimator':^27s}")
+    print(f"{'scenario':18s} {'mode':10s} {'cycles':>7s} " + 2 * (
+        f"{'p50 us':>8s} {'p99 us':>8s} {'max us':>8s}  "))
     for name in args.scenarios:
-        for mode, x in cycles(name, args.seconds).items():
-            print(f"{name:18s} {mode:10s} {len(x):7d} {np.percentile(x, 50):8.1f} "
-                  f"{np.percentile(x, 99):8.1f} {x.max():8.1f}")
+        for mode, times in cycles(name, args.seconds).items():
+            print(f"{name:18s} {mode:10s} {len(times[0]):7d} " + "".join(
+                f"{np.percentile(x, 50):8.1f} {np.percentile(x, 99):8.1f} {x.max():8.1f}  "
+                for x in times))
 
 
 if __name__ == "__main__":

@@ -9,13 +9,14 @@ from pathlib import Path
 
 import numpy as np
 
-from wheelleg.control.estimator import Estimator
+from wheelleg.control.estimator import Estimator, EstimatorConfig
 from wheelleg.control.events import EventList
 from wheelleg.control.types import Command, Controller, Mode, Observation, OperatorCommand
 from wheelleg.eval.runner import prepare
 from wheelleg.eval.telemetry import TelemetryWriter, read_telemetry
 from wheelleg.loop import Hook, RunLoop
 from wheelleg.robot.dynamics import Dynamics
+from wheelleg.robot.joints import N_ACTUATED
 from wheelleg.scenarios.schema import Scenario
 from wheelleg.sim.simulation import Simulation
 
@@ -45,7 +46,8 @@ def closed_loop(scenario: Scenario, seconds: float | None = None,
 
 class OneController:
     """A single mode controller in the supervisor's place, for the loop and the
-    telemetry: started on its first cycle, its estimator updated by itself."""
+    telemetry: started on its first cycle, its estimator updated before it and told the
+    command after it, as the supervisor does."""
 
     def __init__(self, controller: Controller, mode: Mode, estimator: Estimator) -> None:
         self.controller, self.mode, self._estimator = controller, mode, estimator
@@ -56,10 +58,15 @@ class OneController:
         return self._estimator.x
 
     def step(self, observation: Observation, command: OperatorCommand) -> Command:
+        est = self._estimator
+        est.update(observation)
         if not self._started:
             self._started = True
             self.controller.start(observation)
-        return self.controller.step(observation, command)
+        cmd = self.controller.step(observation, command)
+        est.sent(cmd, observation)
+        est.balancing = getattr(self.controller, "balancing", False)
+        return cmd
 
 
 class Still:
@@ -79,7 +86,8 @@ def one_controller_loop(tmp_path: Path, scenario: dict, q0: np.ndarray, pitch0: 
                                         **scenario})
     sim = Simulation(scenario)
     sim.place(q0, pitch0)
-    estimator = Estimator(Dynamics())
+    estimator = Estimator(Dynamics(), EstimatorConfig(command_latency_s=sim.command_latency_s),
+                          start_pitch_rad=pitch0)
     ctl = make(estimator)
     writer = TelemetryWriter(tmp_path / "telemetry.parquet", sim.truth())
     loop = RunLoop(sim, OneController(ctl, mode, estimator), Still(), sim.events,
@@ -108,3 +116,14 @@ def open_loop(sim: Simulation, cycles: int, command: Command | None = None,
     loop = RunLoop(sim, Fixed(command), Still(), sim.events, after_command, after_step)
     assert loop.run(cycles) == cycles
     return loop
+
+
+def still_observation(q: np.ndarray, pitch_rad: float, t_s: float = 0.0,
+                      pitch_rate_radps: float = 0.0) -> Observation:
+    """What the robot in posture `q` with its torso pitched `pitch_rad` reads: gravity's
+    reaction in the torso frame, and the pitch rate."""
+    up = np.array([-np.sin(pitch_rad), 0.0, np.cos(pitch_rad)])
+    return Observation(time_s=t_s, imu_gyro_radps=np.array([0.0, pitch_rate_radps, 0.0]),
+                       imu_accel_mps2=9.81 * up, q=np.asarray(q, dtype=float),
+                       dq=np.zeros(N_ACTUATED), ankle_force_n=np.zeros((2, 3)),
+                       ankle_torque_nm=np.zeros((2, 3)))

@@ -28,15 +28,21 @@ def run(tmp_path, duration: float, **keys):
     return result.metrics, tel, events
 
 
-def test_stands_still_with_the_com_over_the_axle(tmp_path):
-    metrics, tel, _ = run(tmp_path, 3.0)
+@pytest.mark.parametrize("model", ["ideal", "realistic"])
+def test_stands_still_with_the_com_over_the_axle(tmp_path, model):
+    """Exact sensors leave the estimate on the truth; the real parts' noise, bias and
+    1 ms each way leave the robot standing as still, a few mm/s of jitter."""
+    metrics, tel, _ = run(tmp_path, 3.0, sensors={"model": model})
     assert not metrics["fell"] and metrics["body_contacts"] == 0
     assert np.abs(tel["com_x_m"]).max() < 1e-3
     settled = tel["time_s"] > 0.05  # the first steps press the tyres into the floor
-    assert np.abs(tel["v_mps"][settled]).max() < 0.01
-    # The estimator sees what really happens (no sensor noise here).
-    np.testing.assert_allclose(tel["est_theta_rad"], tel["theta_rad"], atol=1e-6)
-    np.testing.assert_allclose(tel["est_com_z_m"], tel["com_z_m"], atol=1e-6)
+    exact = model == "ideal"
+    assert np.abs(tel["v_mps"][settled]).max() < (0.01 if exact else 0.02)
+    # The estimator sees what really happens, to within the parts' noise.
+    np.testing.assert_allclose(tel["est_theta_rad"], tel["theta_rad"],
+                               atol=1e-3 if exact else 2e-3)
+    np.testing.assert_allclose(tel["est_com_z_m"], tel["com_z_m"],
+                               atol=1e-5 if exact else 1e-3)
 
 
 def test_tracks_a_speed_command_leaning_into_the_acceleration(tmp_path):
@@ -53,11 +59,17 @@ def test_tracks_a_speed_command_leaning_into_the_acceleration(tmp_path):
 
 
 def test_turns_in_place(tmp_path):
+    """The torso, which carries the yaw inertia and the yaw loop's measurement, turns at
+    the commanded rate; the axle follows it, the legs twisted by a few degrees and
+    scissoring a little at their own frequency, not winding up."""
     timeline = [{"t_s": 0.5, "yaw_rate_radps": 1.0, "ramp_s": 0.5}]
     metrics, tel, _ = run(tmp_path, 3.0, operator={"timeline": timeline})
-    late = tel["time_s"] > 2.0
+    t = tel["time_s"]
+    late = t > 2.0
     assert not metrics["fell"]
-    assert np.abs(tel["yaw_rate_radps"][late] - 1.0).max() < 0.05
+    torso, axle = np.unwrap(tel["torso_yaw_rad"]), np.unwrap(tel["yaw_w_rad"])
+    assert np.abs(np.gradient(torso, t)[late] - 1.0).max() < 0.05
+    assert np.abs(torso - axle)[late].max() < 0.06
     assert np.abs(tel["v_mps"][late]).max() < 0.05
 
 

@@ -127,8 +127,8 @@ BAD_SPECS = {
                  "perturbation.mass_scale[1]: must be at least the range's min (1.1), got 0.9"),
     "not_a_range": ("perturbation: {friction_scale: 0.8}\n",
                     "perturbation.friction_scale: must be a range [min, max], got 0.8"),
-    "three_ends": ("sensors: {imu_gyro_noise_radps: [0, 1, 2]}\n",
-                   "sensors.imu_gyro_noise_radps: must be a range [min, max]"),
+    "three_ends": ("sensors: {noise_scale: [0, 1, 2]}\n",
+                   "sensors.noise_scale: must be a range [min, max]"),
     "zero_mass": ("perturbation: {mass_scale: [0.0, 1.0]}\n",
                   "perturbation.mass_scale[0]: must be at least 0.5, got 0.0"),
     "beyond_the_key": ("perturbation: {friction_scale: [0.5, 6.0]}\n",
@@ -140,8 +140,10 @@ BAD_SPECS = {
     "latency": ("sensors: {latency_ms: [0, 60]}\n",
                 "sensors.latency_ms[1]: must be at most 50, got 60"),
     "latency_float": ("sensors: {latency_ms: [0, 1.5]}\n", "sensors.latency_ms[1]:"),
-    "nan": ("sensors: {encoder_noise_rad: [0, .nan]}\n",
-            "sensors.encoder_noise_rad[1]: must be a finite number"),
+    "nan": ("sensors: {noise_scale: [0, .nan]}\n",
+            "sensors.noise_scale[1]: must be a finite number"),
+    "command_latency": ("sensors: {command_latency_ms: [1, 11]}\n",
+                        "sensors.command_latency_ms[1]: must be at most 10, got 11"),
     "push_magnitude": ("pushes: {duration_s: [0.1, 0.2]}\n",
                        "pushes.force_n: missing required key"),
     "push_body": ("pushes: {force_n: [1, 2], duration_s: [0.1, 0.2], body: head}\n",
@@ -221,6 +223,8 @@ def test_each_range_end_is_held_to_its_scenario_key_bounds(group, tmp_path):
         if kind is None or kind[1]:
             continue
         d = info.default
+        if d is None:  # set by the sensor model (the latencies): the lowest value accepted
+            d = _bounds(info)["ge"]
         load({key: [d, d]})
         for bound, value in _bounds(info).items():
             end, beyond = (0, value - 1) if bound in ("ge", "gt") else (1, value + 1)
@@ -264,16 +268,18 @@ def test_draws_are_seeded_within_their_ranges_and_applied(tiny):
         assert all(abs(c) <= 0.01 for c in p.com_offset_m)
         assert p.com_offset_m[1] == t.draw["com_offset_y_m"]
         assert 0.7 <= p.friction_scale <= 1.3 and 0.9 <= p.torque_limit_scale <= 1.0
-        assert s.latency_ms in (0, 1, 2, 3) and s.latency_ms == t.draw["latency_ms"]
-        assert 0 <= s.imu_attitude_noise_rad <= 0.002
-        assert all(abs(b) <= 0.002 for b in s.imu_gyro_bias_radps)
+        assert 0 <= s.latency_ms <= 15 and s.latency_ms == t.draw["latency_ms"]
+        assert s.command_latency_ms in (1, 2) and s.model == "realistic"
+        assert 1.0 <= s.noise_scale <= 1.5
+        assert all(abs(b) <= 0.00087 for b in s.gyro_bias_radps)
         drawn = t.scenario.disturbances.pushes[1:]  # after the scenario's own push
         assert t.scenario.disturbances.pushes[0] == scenario.disturbances.pushes[0]
         assert len(drawn) == t.draw["push_count"] <= 1
         for push in drawn:
             assert 0.2 * 0.3 <= push.t_s <= 0.8 * 0.3 and 0.1 <= push.duration_s <= 0.2
             assert 20.0 <= math.hypot(*push.force_n[:2]) <= 50.0 and push.force_n[2] == 0.0
-    assert {t.draw["latency_ms"] for t in trials} == {0, 1, 2, 3}
+    assert min(t.draw["latency_ms"] for t in trials) <= 1
+    assert max(t.draw["latency_ms"] for t in trials) >= 14
     assert {t.draw["push_count"] for t in trials} == {0, 1}
     azimuths = [math.atan2(p.force_n[1], p.force_n[0]) for t in trials
                 for p in t.scenario.disturbances.pushes[1:]]

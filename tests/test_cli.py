@@ -81,6 +81,25 @@ def test_unreachable_start_is_refused_before_any_run_folder(tmp_path, capsys):
     assert not out.exists()
 
 
+def test_a_tunnel_tighter_than_the_robot_turns_is_refused_before_any_run(tmp_path, capsys):
+    path = tmp_path / "tight.yaml"
+    path.write_text(
+        "description: too tight\nduration_s: 30\n"
+        "world: {tunnels: [{start: {x_m: 1.2}, clearance_m: 0.6, width_m: 0.8, segments: "
+        "[{straight_m: 2.0}, {arc_radius_m: 1.8, angle_deg: 90.0}, {straight_m: 1.0}]}]}\n"
+        "robot: {initial: {mode: crawl, torso_height_m: 0.47}}\n"
+        "operator: {path: {follow_tunnel: 0, speed_mps: 0.35}}\n")
+    out = tmp_path / "run"
+    for command in (["run", str(path), "--out", str(out)],
+                    ["campaign", str(path), "--trials", "2", "--out", str(out)]):
+        code, _, err = _run_cli(command, capsys)
+        assert code == 2 and len(err.strip().splitlines()) == 1
+        assert err.startswith(f"wheelleg: {path}: world.tunnels[0].segments[1].arc_radius_m: "
+                              "the 1.8 m curve needs a 2.65 m turn")
+        assert "no tighter than 3.04 m" in err
+        assert not out.exists()
+
+
 def test_no_traceback_from_the_console_script(tmp_path):
     path = tmp_path / "bad.yaml"
     path.write_text("description: x\nduration_s: 1\nrobot: {initial: {mode: flying}}\n")

@@ -12,6 +12,7 @@ import pytest
 
 from closed_loop import closed_loop
 from wheelleg.control.crawl import CrawlConfig, CrawlController
+from wheelleg.control.estimator import Estimator
 from wheelleg.control.posture import support_feet
 from wheelleg.control.types import Mode, Observation, OperatorCommand
 from wheelleg.loop import RunLoop
@@ -39,8 +40,9 @@ DYN = Dynamics()
 
 
 def fresh() -> CrawlController:
-    """A controller on the shared Dynamics (its tables are built once per process)."""
-    return CrawlController(DEFAULT, DYN)
+    """A controller on an estimator of the shared Dynamics (its tables are built once per
+    process)."""
+    return CrawlController(Estimator(DYN, start_pitch_rad=pi / 2))
 
 
 @cache
@@ -49,9 +51,10 @@ def posture_q(H: float) -> np.ndarray:
 
 
 def crawling(H: float = 0.35, t: float = 0.0) -> Observation:
-    """What a robot standing still in the crawling posture at H reports."""
-    return Observation(time_s=t, imu_quat=pitch_quat(pi / 2), imu_gyro_radps=np.zeros(3),
-                       imu_accel_mps2=np.array([0.0, 0.0, 9.81]),
+    """What a robot standing still in the crawling posture at H reports: the torso
+    pitched 90 deg, gravity's reaction along its -x."""
+    return Observation(time_s=t, imu_gyro_radps=np.zeros(3),
+                       imu_accel_mps2=np.array([-9.81, 0.0, 0.0]),
                        q=posture_q(H), dq=np.zeros(14),
                        ankle_force_n=np.zeros((2, 3)), ankle_torque_nm=np.zeros((2, 3)))
 
@@ -191,9 +194,10 @@ def test_no_turn_on_the_spot():
 
 def test_crawls_down_a_straight_tunnel_lowering_its_torso():
     """Lowering the torso from 0.40 m to 0.35 m on the way in, the robot follows the
-    centreline of a 0.45 m high tunnel on its odometry, touching nothing."""
+    centreline of a 0.45 m high tunnel on its pose estimate, touching nothing (setting
+    off after the 2 s of standstill that calibrate the gyro)."""
     scenario = Scenario.model_validate({
-        "description": "test", "duration_s": 9.0,
+        "description": "test", "duration_s": 11.5,
         "world": {"tunnels": [{"start": {"x_m": 1.5}, "clearance_m": 0.45, "width_m": 0.8,
                                "segments": [{"straight_m": 2.0}]}]},
         "robot": {"initial": {"mode": "crawl", "torso_height_m": 0.40}},
@@ -206,7 +210,9 @@ def test_crawls_down_a_straight_tunnel_lowering_its_torso():
     def record(loop: RunLoop) -> None:
         sim, ctl = loop.robot, loop.controller.controller(Mode.CRAWL)
         contacts.append(sim.contact_counts(TUNNEL).sum() + sim.contact_counts(BODY).sum())
-        base.append((sim.time_s, *sim.data.qpos[:3], *ctl.odometry.point(0.0)))
+        est = ctl.estimator
+        torso = est.dyn.to_wheel_frame((0.0, 0.0, 0.0))
+        base.append((sim.time_s, *sim.data.qpos[:3], *est.pose.point((torso[0], torso[1]))))
 
     loop, _ = closed_loop(scenario, after_step=(record,))
     ctl = loop.controller.controller(Mode.CRAWL)
@@ -219,7 +225,7 @@ def test_crawls_down_a_straight_tunnel_lowering_its_torso():
     # Along the centreline, at the path's speed.
     assert x[-1] > 2.3
     assert np.abs(y).max() < 0.01
-    steady = (t > 3.0) & (t < 8.0)
+    steady = (t > 5.0) & (t < 10.0)
     assert np.gradient(x, t)[steady].mean() == pytest.approx(0.3, abs=0.01)
-    # The odometry has drifted little from the truth over the 2.5 m.
+    # The pose estimate has drifted little from the truth over the 2.5 m.
     assert np.hypot(x - x_odo, y - y_odo).max() < 0.02

@@ -105,7 +105,7 @@ def test_the_baseline_through_the_environment_is_the_run_loop():
     latency, a model error and a push drawn for the episode."""
     spec = RandomizationSpec.model_validate({
         "perturbation": {"mass_scale": [0.95, 1.05], "friction_scale": [0.8, 1.2]},
-        "sensors": {"imu_gyro_noise_radps": [0.005, 0.01], "encoder_noise_rad": [1e-4, 2e-4],
+        "sensors": {"noise_scale": [1.0, 1.5], "gyro_bias_radps": [[-1e-3, 1e-3]] * 3,
                     "latency_ms": [2, 3]},
         "pushes": {"count": [1, 1], "force_n": [40.0, 50.0], "duration_s": [0.1, 0.1],
                    "t_fraction": [0.02, 0.03]}})
@@ -183,7 +183,7 @@ def test_the_crawl_tunnel_baseline_makes_progress():
     obs, info = env.reset(seed=0)
     start = info["truth"]["com_world_x_m"]
     progress = 0.0
-    for _ in range(2500):
+    for _ in range(4500):  # 2 s of standstill that calibrate the gyro, then 2.5 s
         obs, _, terminated, truncated, info = env.step(policy(obs))
         progress += info["reward_terms"]["progress"]
         assert not (terminated or truncated) and info["reward_terms"]["contact"] == 0.0

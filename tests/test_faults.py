@@ -43,7 +43,9 @@ def scenario(faults: list[dict[str, Any]], **extra: Any) -> Scenario:
 
 
 def placed(faults: list[dict[str, Any]], **extra: Any) -> Simulation:
-    sim = Simulation(scenario(faults, **extra))
+    """The scenario's robot placed, with ideal sensors: the injector's effect on the
+    readings is then all there is to see."""
+    sim = Simulation(scenario(faults, **{"sensors": {"model": "ideal"}, **extra}))
     sim.place(np.zeros(N_ACTUATED), radians(3.0))
     return sim
 
@@ -128,8 +130,8 @@ def test_held_imu_repeats_the_last_reading_for_exactly_the_window(kind: str) -> 
 
     def record(loop: RunLoop) -> None:
         obs, sd = loop.observation, sim.data.sensordata
-        seen.append(np.concatenate((obs.imu_quat, obs.imu_gyro_radps, obs.imu_accel_mps2)))
-        truth.append(sd[RAW["imu_quat"].start:RAW["imu_accel"].stop].copy())
+        seen.append(np.concatenate((obs.imu_gyro_radps, obs.imu_accel_mps2)))
+        truth.append(sd[RAW["imu_gyro"].start:RAW["imu_accel"].stop].copy())
         age.append(obs.imu_age_s)
 
     open_loop(sim, 200, after_command=(record,))
@@ -137,7 +139,7 @@ def test_held_imu_repeats_the_last_reading_for_exactly_the_window(kind: str) -> 
     # Cycles 100..149 (t = 0.100..0.149 s) repeat cycle 99's reading exactly ...
     np.testing.assert_array_equal(seen[100:150], np.repeat(truth[99:100], 50, axis=0))
     # ... while the robot tips: the true gyro moved on.
-    assert np.abs(truth[149, 5] - truth[99, 5]) > 1e-3
+    assert np.abs(truth[149, 1] - truth[99, 1]) > 1e-3
     np.testing.assert_array_equal(seen[:100], truth[:100])
     np.testing.assert_array_equal(seen[150:], truth[150:])
     if kind == "imu_dropout":
@@ -308,9 +310,12 @@ def test_balance_goes_safe_on_a_severe_fault_and_says_why(case: str) -> None:
     assert injected.data["injected"] and injected.t_s == pytest.approx(s.disturbances.faults[0].t_s)
     assert "fall detected" in detected.message and detected.t_s > injected.t_s
     assert np.isfinite(trace["tau"]).all() and np.isfinite(trace["estimate"]).all()
-    # The frozen IMU hides the fall until it comes back (1.6 s): then it is seen at once.
+    # The frozen IMU hides the fall until it comes back (1.6 s); then the attitude,
+    # lost by far, is re-aligned to the accelerometer once the reading, less the
+    # kinematic acceleration, has been gravity alone for 50 ms (the robot down and at
+    # rest), and the fall seen within 0.4 s.
     if case == "1 s IMU freeze":
-        assert detected.t_s == pytest.approx(1.6, abs=2e-3)
+        assert 1.6 < detected.t_s < 2.0
 
 
 def kneel_phases(run_dir: Path) -> dict[str, float]:

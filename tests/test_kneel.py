@@ -8,12 +8,12 @@ import mujoco
 import numpy as np
 import pytest
 
-from closed_loop import closed_loop
+from closed_loop import closed_loop, still_observation
 from wheelleg.control.balance import BalanceConfig, BalanceController
 from wheelleg.control.estimator import Estimator
 from wheelleg.control.kneel import PHASES, KneelConfig, KneelController
 from wheelleg.control.posture import initial_posture
-from wheelleg.control.types import Mode, Observation, OperatorCommand
+from wheelleg.control.types import Mode, OperatorCommand
 from wheelleg.eval.kneel_metrics import kneel_metrics
 from wheelleg.models.kneel import kneel_target, stable_region
 from wheelleg.robot.dynamics import Dynamics
@@ -29,16 +29,21 @@ KNEEL = kneel_target(DEFAULT)
 REGION = stable_region(DEFAULT)
 
 
-def still_observation(q: np.ndarray, pitch_rad: float, t_s: float = 0.0) -> Observation:
-    return Observation(time_s=t_s, imu_quat=pitch_quat(pitch_rad), imu_gyro_radps=np.zeros(3),
-                       imu_accel_mps2=np.array([0.0, 0.0, 9.81]), q=np.asarray(q, dtype=float),
-                       dq=np.zeros(N_ACTUATED), ankle_force_n=np.zeros((2, 3)),
-                       ankle_torque_nm=np.zeros((2, 3)))
-
-
 def controller() -> KneelController:
     estimator = Estimator(Dynamics())
     return KneelController(estimator, BalanceController(estimator))
+
+
+def pitch_to(ctl: KneelController, q: np.ndarray, start: float, end: float, t0: float,
+             seconds: float = 0.5) -> float:
+    """The robot pitching at a constant rate from `start` to `end` [rad] over `seconds`,
+    read by the controller's estimator; the time at the end [s]."""
+    n = round(seconds / 1e-3)
+    rate = (end - start) / seconds
+    for k in range(1, n + 1):
+        ctl.estimator.update(still_observation(q, start + rate * k * 1e-3, t0 + k * 1e-3,
+                                               rate))
+    return t0 + n * 1e-3
 
 
 # -- the knee-contact detector and the controller's start ------------------------------
@@ -54,6 +59,7 @@ def test_knee_clearance_is_the_pad_height_from_attitude_and_joints():
     sim.place(q, pitch)
     pads = [sim.data.geom_xpos[mujoco.mj_name2id(sim.model, mujoco.mjtObj.mjOBJ_GEOM,
                                                  f"{s}_knee")][2] for s in DEFAULT.sides]
+    ctl = controller()
     ctl.estimator.update(still_observation(q, pitch))
     assert ctl.knee_clearance() == pytest.approx(min(pads) - G.knee_pad_radius, abs=1e-6)
     assert ctl.knee_clearance() > 0.3
@@ -84,11 +90,11 @@ def test_falling_backward_while_tipping_is_a_failed_kneel():
     ctl = controller()
     q, _ = initial_posture("stand", Dynamics())
     ctl.start(still_observation(q, 0.0))
-    ctl.estimator.update(still_observation(q, -1.0, 0.001))  # leaning far back
+    t = pitch_to(ctl, q, 0.0, -1.0, 0.0)  # leaning far back
     assert not ctl.falling()  # still lowering on the balance controller: its own check
     ctl.phase = "tip"
     assert ctl.falling()
-    ctl.estimator.update(still_observation(q, 0.0, 0.002))
+    pitch_to(ctl, q, -1.0, 0.0, t)
     assert not ctl.falling()
 
 

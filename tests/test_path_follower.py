@@ -1,34 +1,32 @@
-"""Path following from odometry: pure pursuit, the smoothest line through a tunnel, and
-dead reckoning from wheel encoders and the IMU heading."""
+"""Path following from the pose estimate: pure pursuit (crawling), the curvature
+tracker (balancing), the smoothest line through a tunnel, and the refusal of paths
+tighter than the crawling robot turns."""
 
 from __future__ import annotations
 
-from dataclasses import replace
-from math import cos, pi, radians, sin
+from math import cos, pi, sin
 
 import numpy as np
 import pytest
-from scipy.spatial.transform import Rotation
 
-from wheelleg.control.odometry import HEADING_CALIBRATION_S, Odometry, Pose2D, crawl_heading
 from wheelleg.control.path_follower import DECEL_MPS2, LOOKAHEAD_M, PathFollower
-from wheelleg.control.types import Observation
-from wheelleg.models.crawl_kinematics import crawl_posture
+from wheelleg.control.path_tracker import CurvatureTracker
 from wheelleg.planning.crawl_path import (
     RUN_IN_M,
     RUN_OUT_M,
     WALL_MARGIN_M,
+    PathRefused,
+    check_crawl_path,
     crawl_half_width,
     crawl_path,
     smoothest_line,
     tightest_turn,
+    widest_line_radius,
 )
-from wheelleg.robot.joints import WHEELS
 from wheelleg.robot.params import DEFAULT
-from wheelleg.robot.rotations import pitch_quat
 from wheelleg.scenarios import load_scenario
 from wheelleg.scenarios.geometry import centreline, exit_pose, polyline_distance
-from wheelleg.scenarios.schema import PathFollowing
+from wheelleg.scenarios.schema import PathFollowing, Scenario
 
 R_W = DEFAULT.geometry.wheel_radius
 
@@ -126,7 +124,8 @@ def test_a_tunnel_path_runs_from_before_the_entrance_to_past_the_exit_within_the
     d, s = polyline_distance(centreline(tunnel), path.points_m)
     inside = (s > 0) & (s < s.max())
     assert np.abs(d[inside]).max() <= room + 1e-6
-    assert path.speed_mps == 0.35 and path.start == Pose2D(0.0, 0.0, 0.0)
+    assert path.speed_mps == 0.35
+    assert path.balance_refusal is not None and "only crawling" in path.balance_refusal
     # The curve is 2.5 m on the centreline; the line is opened towards the robot's turn.
     assert 1.0 / np.abs(curvature(path.points_m)).max() > 2.8
     assert tightest_turn(scenario) > 2.9
@@ -139,84 +138,93 @@ def test_waypoints_are_followed_as_given():
     np.testing.assert_allclose(path.points_m, [[0.0, 0.0], [3.0, 1.0]])
 
 
-# --- odometry -------------------------------------------------------------------------------
+def test_waypoints_and_courses_are_followed_balancing_too():
+    scenario = load_scenario("balance_path")
+    path = crawl_path(scenario)
+    assert path.balance_refusal is None
+    # The course's polyline closes on itself: a figure of eight back to its start.
+    assert path.points_m[0] == pytest.approx(path.points_m[-1], abs=1e-9)
 
 
-def observation(t: float, heading: float, wheel_rate: float, beta1: float = 0.0,
-                H: float = 0.35) -> Observation:
-    """A crawling robot heading `heading`, its drive wheels spinning at `wheel_rate`."""
-    # World-from-torso: the crawling pitch, then the heading about world z.
-    w1, v1 = cos(heading / 2), np.array([0.0, 0.0, sin(heading / 2)])
-    pitch = pitch_quat(pi / 2)
-    w2, v2 = pitch[0], pitch[1:]
-    quat = np.concatenate(([w1 * w2 - v1 @ v2], w1 * v2 + w2 * v1 + np.cross(v1, v2)))
-    dq = np.zeros(14)
-    dq[list(WHEELS)] = wheel_rate
-    return Observation(time_s=t, imu_quat=quat, imu_gyro_radps=np.zeros(3),
-                       imu_accel_mps2=np.zeros(3),
-                       q=np.asarray(crawl_posture(H, beta1=beta1).q_rad), dq=dq,
-                       ankle_force_n=np.zeros((2, 3)), ankle_torque_nm=np.zeros((2, 3)))
+# --- the balancing robot's tracker -------------------------------------------------------
 
 
-def test_crawl_heading_is_the_torso_forward_axis():
-    for heading in (0.0, 1.0, -2.5):
-        assert crawl_heading(observation(0.0, heading, 0.0).imu_quat) == pytest.approx(heading)
+def ride(tracker: CurvatureTracker, x: float, y: float, heading: float,
+         seconds: float, dt: float = 0.01) -> list[tuple[float, float, float]]:
+    """A unicycle that does what the tracker asks, exactly: its track (x, y, v)."""
+    track = []
+    for _ in range(round(seconds / dt)):
+        v, kappa = tracker.command(x, y, heading)
+        x, y = x + v * dt * cos(heading), y + v * dt * sin(heading)
+        heading += v * kappa * dt
+        track.append((x, y, v))
+    return track
 
 
-def test_odometry_rolls_the_wheels_along_the_heading():
-    start = Pose2D(1.0, 2.0, radians(90))
-    odo = Odometry(DEFAULT, start)
-    # The IMU's own heading reference is arbitrary: here it reads 30 deg at the start.
-    offset = radians(30) - start.heading_rad
-    for k in range(1001):
-        odo.update(observation(k * 1e-3, start.heading_rad + offset, 2.0))
-    assert odo.heading_rad == pytest.approx(start.heading_rad)
-    assert odo.pose.x_m == pytest.approx(1.0, abs=1e-9)
-    assert odo.pose.y_m == pytest.approx(2.0 + 2.0 * R_W * 1.0, rel=1e-3)
-    assert odo.distance_m == pytest.approx(2.0 * R_W, rel=1e-3)
+def test_the_tracker_rides_an_arc_on_its_curvature_and_takes_back_an_offset():
+    """A 2 m arc: started on it, the unicycle stays on it (the curvature fed forward);
+    started 0.3 m off and 0.2 rad askew, it is back within 2 cm in 3 m."""
+    points = arc(2.0, pi)
+    on = ride(CurvatureTracker(points, 1.0), 0.0, 0.0, 0.0, 5.0)
+    d, _ = polyline_distance(points, np.array([(x, y) for x, y, _ in on]))
+    assert np.abs(d).max() < 0.01
+    off = ride(CurvatureTracker(points, 1.0), 0.0, -0.3, 0.2, 5.0)
+    d, s = polyline_distance(points, np.array([(x, y) for x, y, _ in off]))
+    assert np.abs(d[s > 3.0]).max() < 0.02
+    # At 1 m/s on 2 m, 0.5 m/s^2 sideways: no need to slow down.
+    assert max(v for _, _, v in on) == pytest.approx(1.0)
 
 
-def test_odometry_averages_its_heading_reference_while_turning():
-    """A first IMU sample 5 mrad off, 2 mrad of noise on every other, and the robot
-    turning at 0.2 rad/s meanwhile: after the calibration window a noiseless reading
-    gives the heading within 0.5 mrad (a single-sample reference keeps all 5 mrad)."""
-    rng = np.random.default_rng(1)
-    rate = 0.2
-    odo = Odometry(DEFAULT)
-    n = round(HEADING_CALIBRATION_S / 1e-3) + 200
-    for k in range(n):
-        t = k * 1e-3
-        true = observation(t, rate * t, 0.0)
-        # Body rates of a turn about the world vertical: R^T (0, 0, rate).
-        R = Rotation.from_quat(true.imu_quat, scalar_first=True).as_matrix()
-        noise = {0: 0.005, n - 1: 0.0}.get(k, 0.002 * rng.standard_normal())
-        odo.update(replace(observation(t, rate * t + noise, 0.0),
-                           imu_gyro_radps=R.T @ np.array([0.0, 0.0, rate])))
-    assert abs(odo.heading_rad - rate * (n - 1) * 1e-3) < 5e-4
+def test_the_tracker_slows_for_a_tight_corner_and_stops_at_the_end():
+    tracker = CurvatureTracker(np.array([[0.0, 0.0], [3.0, 0.0], [3.0, 3.0]]), 1.5)
+    track = ride(tracker, 0.0, 0.0, 0.0, 12.0)
+    speeds = np.array([v for _, _, v in track])
+    xy = np.array([(x, y) for x, y, _ in track])
+    # The corner is rounded, passing 0.26 m inside it at a little over half speed.
+    near_corner = np.linalg.norm(xy - [3.0, 0.0], axis=1) < 0.3
+    assert near_corner.any() and speeds[near_corner].min() < 0.6
+    assert tracker.done and speeds[-1] == 0.0
+    assert np.linalg.norm(xy[-1] - [3.0, 3.0]) < 0.05
 
 
-def test_odometry_sees_the_legs_swung_by_the_hip_roll():
-    beta = radians(15)
-    odo = Odometry(DEFAULT)
-    for k in range(1001):
-        odo.update(observation(k * 1e-3, 0.0, 2.0, beta1=beta))
-    # The drive wheels head right of the torso by the swing: the robot crabs right.
-    travel = 2.0 * R_W
-    assert odo.pose.x_m == pytest.approx(travel * cos(beta), rel=1e-3)
-    assert odo.pose.y_m == pytest.approx(-travel * sin(beta), rel=1e-3)
-    # Ahead of the torso origin, at the wrist wheels: L_torso + L_arm (19).
-    p = crawl_posture(0.35)
-    reach = odo.front_reach_m(observation(1.0, 0.0, 0.0))
-    assert reach == pytest.approx(DEFAULT.geometry.torso + DEFAULT.geometry.forearm
-                                  - DEFAULT.geometry.upper_arm * cos(p.alpha2_rad))
+# --- what the crawling robot cannot turn along ------------------------------------------
 
 
-def test_odometry_resumes_where_it_was():
-    odo = Odometry(DEFAULT)
-    odo.update(observation(0.0, 0.0, 0.0))
-    for k in range(1, 501):
-        odo.update(observation(k * 1e-3, 0.0, 2.0))
-    x = odo.pose.x_m
-    odo.resume(observation(5.0, radians(45), 2.0))
-    odo.update(observation(5.0, radians(45), 2.0))
-    assert odo.pose.x_m == pytest.approx(x) and odo.heading_rad == pytest.approx(radians(45))
+def test_the_widest_line_through_a_bend_is_wider_than_the_bend():
+    # A 90 deg bend of 2.5 m with 0.145 m of room either side: 3.35 m.
+    assert widest_line_radius(2.5, pi / 2, 0.145) == pytest.approx(3.345, abs=1e-3)
+    # No room: the bend itself; a corner with 0.3 m of tolerance: 0.6 / (1 - cos 45).
+    assert widest_line_radius(2.5, pi / 2, 0.0) == pytest.approx(2.5)
+    assert widest_line_radius(0.0, pi / 2, 0.3) == pytest.approx(0.6 / (1 - cos(pi / 4)))
+    assert widest_line_radius(1.0, 0.0, 0.1) == float("inf")
+
+
+def crawl_scenario(path: dict, tunnels: list | None = None) -> Scenario:
+    return Scenario.model_validate({
+        "description": "t", "duration_s": 10.0, "robot": {"initial": {"mode": "crawl"}},
+        "world": {"tunnels": tunnels or []}, "operator": {"path": {**path, "speed_mps": 0.3}}})
+
+
+def test_paths_tighter_than_hip_roll_turns_are_refused_with_the_radii():
+    tight = {"start": {"x_m": 1.0}, "clearance_m": 0.6, "width_m": 0.8,
+             "segments": [{"straight_m": 2.0}, {"arc_radius_m": 2.0, "angle_deg": 90.0},
+                          {"straight_m": 1.0}]}
+    with pytest.raises(PathRefused) as refused:
+        check_crawl_path(crawl_scenario({"follow_tunnel": 0}, [tight]))
+    assert refused.value.key == "world.tunnels[0].segments[1].arc_radius_m"
+    assert "needs a 2.85 m turn" in str(refused.value)
+    assert "no tighter than 3.16 m" in str(refused.value)
+    # The paper's 2.5 m curve with the torso high: taken within the walls.
+    check_crawl_path(load_scenario("crawl_tunnel"))
+    with pytest.raises(PathRefused, match=r"90 deg corner needs a 2\.05 m turn") as refused:
+        check_crawl_path(crawl_scenario({"waypoints_m": [[0, 0], [3, 0], [3, 3]]}))
+    assert refused.value.key == "operator.path.waypoints_m[1]"
+    check_crawl_path(crawl_scenario({"waypoints_m": [[0, 0], [3, 0], [6, 0.5]]}))
+    with pytest.raises(PathRefused, match=r"a 2 m arc") as refused:
+        check_crawl_path(crawl_scenario({"start": {}, "segments": [
+            {"straight_m": 1.0}, {"arc_radius_m": 2.0, "angle_deg": 45.0}]}))
+    assert refused.value.key == "operator.path.segments[1].arc_radius_m"
+    # A balancing robot turns on the spot: the same corner is not refused there.
+    balancing = crawl_scenario({"waypoints_m": [[0, 0], [3, 0], [3, 3]]}).model_copy(deep=True)
+    balancing.robot.initial.mode, balancing.robot.initial.pose = "balance", "stand"
+    check_crawl_path(balancing)

@@ -20,12 +20,12 @@ from wheelleg.eval.runner import run_scenario
 from wheelleg.eval.telemetry import read_telemetry
 from wheelleg.scenarios.schema import Scenario
 
-# Balancing with a noisy, delayed IMU: driving off, a push, a height change and a turn,
+# Balancing on the real parts, their readings 2 ms late: driving off, a push, a height change and a turn,
 # so that every part of the balance controller and the estimator acts on the commands.
 SCENARIO = {
     "description": "replay test: noisy balance with a push", "duration_s": 2.5, "seed": 3,
     "robot": {"initial": {"mode": "balance", "pose": "stand"}},
-    "sensors": {"imu_gyro_noise_radps": 0.002, "encoder_noise_rad": 0.0002, "latency_ms": 2},
+    "sensors": {"latency_ms": 2, "command_latency_ms": 2},
     "operator": {"timeline": [{"t_s": 0.2, "v_mps": 0.4, "ramp_s": 0.4},
                               {"t_s": 1.0, "com_height_m": 0.68, "yaw_rate_radps": 0.3}]},
     "disturbances": {"pushes": [{"t_s": 1.5, "body": "torso", "force_n": [60.0, 0.0, 0.0],

@@ -62,13 +62,11 @@ robot:
     friction_scale: 0.0
     torque_limit_scale: 0.8
 sensors:
-  imu_attitude_noise_rad: 0.001
-  imu_gyro_noise_radps: 0.002
-  imu_gyro_bias_radps: [0.1, 0.2, 0.3]
-  imu_accel_noise_mps2: 0.003
-  encoder_noise_rad: 1.0e-4
-  encoder_velocity_noise_radps: 0.005
+  model: realistic
   latency_ms: 50
+  command_latency_ms: 10
+  gyro_bias_radps: [0.1, 0.2, 0.03]
+  noise_scale: 2.0
 operator:
   timeline:
     - {t_s: 0.5, v_mps: 1.0, yaw_rate_radps: 0.1, com_height_m: 0.72, ramp_s: 0.5}
@@ -376,6 +374,61 @@ def test_name_and_source_are_not_yaml_keys(tmp_path: Path) -> None:
             id="latency-above-50",
         ),
         pytest.param(
+            {"sensors": {"command_latency_ms": 11}},
+            "sensors.command_latency_ms: must be at most 10, got 11",
+            id="command-latency-above-10",
+        ),
+        pytest.param(
+            {"sensors": {"command_latency_ms": -1}},
+            "sensors.command_latency_ms: must be at least 0, got -1",
+            id="negative-command-latency",
+        ),
+        pytest.param(
+            {"sensors": {"model": "perfect"}},
+            "sensors.model: must be one of 'realistic' or 'ideal', got 'perfect'",
+            id="unknown-sensor-model",
+        ),
+        pytest.param(
+            {"sensors": {"model": "ideal", "noise_scale": 2.0}},
+            "sensors.noise_scale: only for model realistic (ideal sensors have no noise)",
+            id="noise-scale-ideal",
+        ),
+        pytest.param(
+            {"operator": {"path": {"waypoints_m": [[0, 0], [1001, 0]], "speed_mps": 0.3}}},
+            "operator.path.waypoints_m[1][0]: must be at most 1000, got 1001",
+            id="waypoint-outside-the-world",
+        ),
+        pytest.param(
+            {"operator": {"path": {"waypoints_m": [[0, 0], [1, 0], [1, 0]], "speed_mps": 0.3}}},
+            "operator.path.waypoints_m[2]: repeats waypoints_m[1]: [1.0, 0.0]",
+            id="waypoint-repeated",
+        ),
+        pytest.param(
+            {"world": {"boxes": [{"pos_m": [2.0, 0.0, 0.1], "size_m": [1.0, 1.0, 0.2]}]},
+             "operator": {"path": {"waypoints_m": [[0, 0], [2.2, 0.1], [4, 0]],
+                                   "speed_mps": 0.3}}},
+            "operator.path.waypoints_m[1]: unreachable: (2.2, 0.1) m is inside world.boxes[0]",
+            id="waypoint-in-a-box",
+        ),
+        pytest.param(
+            {"operator": {"path": {"start": {"x_m": 990.0}, "segments": [{"straight_m": 20.0}],
+                                   "speed_mps": 0.3}}},
+            "operator.path.segments: the course leaves the world: it reaches (1010, 0) m, "
+            "beyond +-1000 m",
+            id="course-outside-the-world",
+        ),
+        pytest.param(
+            {"operator": {"path": {"start": {"x_m": 1.0}, "waypoints_m": [[0, 0], [1, 0]],
+                                   "speed_mps": 0.3}}},
+            "operator.path.start: start and segments go together (a course from start)",
+            id="start-without-segments",
+        ),
+        pytest.param(
+            {"operator": {"path": {"waypoints_m": [[0, 0], [1, 0]], "speed_mps": 2.5}}},
+            "operator.path.speed_mps: must be at most 2, got 2.5",
+            id="path-too-fast",
+        ),
+        pytest.param(
             {"world": {"slopes": [{"start_x_m": 0, "length_m": 1, "width_m": 1, "angle_deg": 30}]}},
             "world.slopes[0].angle_deg: must be less than 30, got 30",
             id="slope-too-steep",
@@ -484,7 +537,7 @@ def test_timeline_entry_sets_something(tmp_path: Path) -> None:
 def test_path_needs_exactly_one_source(tmp_path: Path) -> None:
     path = {"waypoints_m": [[0, 0], [1, 0]], "follow_tunnel": 0, "speed_mps": 0.3}
     assert error_for(tmp_path, {"world": {"tunnels": [TUNNEL]}, "operator": {"path": path}}) == (
-        "operator.path: give exactly one of waypoints_m or follow_tunnel"
+        "operator.path: give exactly one of waypoints_m, segments or follow_tunnel"
     )
 
 
@@ -580,10 +633,8 @@ def test_full_example_loads_with_its_values(tmp_path: Path) -> None:
     assert (p.mass_scale, p.com_offset_m, p.link_length_scale) == (1.1, (0.01, 0.02, 0.03), 0.95)
     assert (p.friction_scale, p.torque_limit_scale) == (0.0, 0.8)
     sen = s.sensors
-    assert (sen.imu_attitude_noise_rad, sen.imu_gyro_noise_radps) == (0.001, 0.002)
-    assert (sen.imu_gyro_bias_radps, sen.imu_accel_noise_mps2) == ((0.1, 0.2, 0.3), 0.003)
-    assert (sen.encoder_noise_rad, sen.encoder_velocity_noise_radps) == (1e-4, 0.005)
-    assert sen.latency_ms == 50
+    assert (sen.model, sen.latency_ms, sen.command_latency_ms) == ("realistic", 50, 10)
+    assert (sen.gyro_bias_radps, sen.noise_scale) == ((0.1, 0.2, 0.03), 2.0)
     first, second = s.operator.timeline
     assert (first.t_s, first.v_mps, first.yaw_rate_radps, first.com_height_m) == (0.5, 1, 0.1, 0.72)
     assert (first.ramp_s, first.request, first.torso_height_m) == (0.5, None, None)
@@ -627,13 +678,11 @@ def test_defaults_fill_in(tmp_path: Path) -> None:
     assert (p.mass_scale, p.com_offset_m, p.link_length_scale) == (1.0, (0.0, 0.0, 0.0), 1.0)
     assert (p.friction_scale, p.torque_limit_scale) == (1.0, 1.0)
     assert s.sensors.model_dump() == {
-        "imu_attitude_noise_rad": 0.0,
-        "imu_gyro_noise_radps": 0.0,
-        "imu_gyro_bias_radps": (0.0, 0.0, 0.0),
-        "imu_accel_noise_mps2": 0.0,
-        "encoder_noise_rad": 0.0,
-        "encoder_velocity_noise_radps": 0.0,
-        "latency_ms": 0,
+        "model": "realistic",
+        "latency_ms": 1,
+        "command_latency_ms": 1,
+        "gyro_bias_radps": None,
+        "noise_scale": 1.0,
     }
     assert (s.operator.timeline, s.operator.path) == ([], None)
     assert s.disturbances.pushes == []
@@ -673,8 +722,9 @@ def test_nested_defaults_fill_in(tmp_path: Path) -> None:
 
 def test_number_written_without_a_dot_is_a_number(tmp_path: Path) -> None:
     # YAML 1.1 reads 1e-3 as a string; a scenario author means a number.
-    path = write(tmp_path, "description: x\nduration_s: 1\nsensors: {encoder_noise_rad: 1e-3}\n")
-    assert load_scenario(str(path)).sensors.encoder_noise_rad == 0.001
+    path = write(tmp_path,
+                 "description: x\nduration_s: 1\nsensors: {gyro_bias_radps: [1e-3, 0, 0]}\n")
+    assert load_scenario(str(path)).sensors.gyro_bias_radps == (0.001, 0.0, 0.0)
 
 
 def test_robot_bodies_are_the_links_with_mass() -> None:
@@ -814,7 +864,9 @@ def doc_examples() -> list[str]:
 def test_full_example_here_uses_every_key() -> None:
     # Less the keys that the ones it sets exclude (pose squat, a waypoint path).
     unused = schema_keys() - used_keys(yaml.safe_load(FULL))
-    assert unused == {"robot.initial.torso_height_m", "operator.path.follow_tunnel"}
+    course = {k for k in schema_keys() if k.startswith(("operator.path.start",
+                                                         "operator.path.segments"))}
+    assert unused == {"robot.initial.torso_height_m", "operator.path.follow_tunnel"} | course
 
 
 def test_doc_examples_load_and_use_every_key(tmp_path: Path) -> None:

@@ -13,46 +13,18 @@ from closed_loop import closed_loop, open_loop
 from wheelleg.control.types import Command
 from wheelleg.eval.runner import run_scenario
 from wheelleg.interface import RobotStopped
-from wheelleg.loop import RunLoop
 from wheelleg.robot.joints import INDEX, N_ACTUATED
 from wheelleg.robot.params import DEFAULT, DRIVE_FOLDBACK_START
 from wheelleg.robot.tree import ROOT
 from wheelleg.scenarios.geometry import centreline, exit_pose
 from wheelleg.scenarios.schema import Scenario
 from wheelleg.sim.drives import Drives
-from wheelleg.sim.sensing import RAW
 from wheelleg.sim.simulation import Simulation
 
 
 def scenario(**extra) -> Scenario:
     return Scenario.model_validate({"description": "test", "duration_s": 1.0,
                                     "robot": {"initial": {"mode": "passive"}}, **extra})
-
-
-def test_latency_delays_observations_by_whole_cycles():
-    sim = Simulation(scenario(sensors={"latency_ms": 3}))
-    sim.place(np.zeros(N_ACTUATED), 0.0)
-    truth, seen = [], []
-
-    def record(loop: RunLoop) -> None:
-        truth.append(sim.data.sensordata[sim._q].copy())
-        seen.append(loop.observation.q.copy())
-
-    open_loop(sim, 20, after_command=(record,))
-    np.testing.assert_array_equal(seen[3:], truth[:-3])
-
-
-def test_gyro_noise_and_bias_have_the_configured_statistics():
-    sim = Simulation(scenario(sensors={"imu_gyro_noise_radps": 0.02,
-                                       "imu_gyro_bias_radps": [0.01, 0.0, -0.01]}))
-    sim.place(np.zeros(N_ACTUATED), 0.0)
-    errors = []
-    true = sim.data.sensordata[RAW["imu_gyro"]].copy()
-    for _ in range(4000):
-        errors.append(sim.observe().imu_gyro_radps - true)
-    errors = np.asarray(errors)
-    np.testing.assert_allclose(errors.mean(0), [0.01, 0.0, -0.01], atol=2e-3)
-    np.testing.assert_allclose(errors.std(0), 0.02, rtol=0.1)
 
 
 def test_push_delivers_its_impulse():
@@ -219,10 +191,11 @@ def test_ankle_force_sensors_and_accelerometer_feel_the_weight():
 
 def test_an_unwanted_contact_is_named_in_the_events(tmp_path):
     """Crawling into a tunnel narrower than the shoulders: the upper arms touch the
-    walls, and each touch is logged once, with the part, the wall and the point."""
+    walls, and each touch is logged once, with the part, the wall and the point (the
+    robot sets off after its 2 s of standstill that calibrate the gyro)."""
     width = 0.5
     sc = Scenario.model_validate({
-        "description": "too narrow", "duration_s": 1.5,
+        "description": "too narrow", "duration_s": 3.5,
         "world": {"tunnels": [{"start": {"x_m": 1.2}, "clearance_m": 0.6, "width_m": width,
                                "segments": [{"straight_m": 2.0}]}]},
         "robot": {"initial": {"mode": "crawl", "pose": "crawl", "x_m": 0.6}},

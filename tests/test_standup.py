@@ -9,26 +9,19 @@ import json
 import numpy as np
 import pytest
 
-from wheelleg.control.posture import initial_posture, pitch_quat
+from closed_loop import still_observation
+from wheelleg.control.posture import initial_posture
 from wheelleg.control.supervisor import Supervisor
-from wheelleg.control.types import Mode, Observation, OperatorCommand, Request
+from wheelleg.control.types import Mode, OperatorCommand, Request
 from wheelleg.eval.runner import run_scenario
 from wheelleg.eval.telemetry import read_telemetry
 from wheelleg.models.kneel import kneel_target
 from wheelleg.robot.dynamics import Dynamics
-from wheelleg.robot.joints import N_ACTUATED
 from wheelleg.robot.params import DEFAULT
 from wheelleg.scenarios import load_scenario
 from wheelleg.scenarios.schema import Scenario
 
 KNEEL = kneel_target(DEFAULT)
-
-
-def still(q: np.ndarray, pitch_rad: float, t_s: float) -> Observation:
-    return Observation(time_s=t_s, imu_quat=pitch_quat(pitch_rad), imu_gyro_radps=np.zeros(3),
-                       imu_accel_mps2=np.array([0.0, 0.0, 9.81]), q=np.asarray(q, dtype=float),
-                       dq=np.zeros(N_ACTUATED), ankle_force_n=np.zeros((2, 3)),
-                       ankle_torque_nm=np.zeros((2, 3)))
 
 
 def supervisor(mode: Mode, pose: str) -> tuple[Supervisor, np.ndarray, float]:
@@ -39,7 +32,7 @@ def supervisor(mode: Mode, pose: str) -> tuple[Supervisor, np.ndarray, float]:
 def ask(sup: Supervisor, q: np.ndarray, pitch: float, t: float, **command) -> list:
     """One cycle with a request; the events it logged."""
     sup.events.clear()
-    sup.step(still(q, pitch, t), OperatorCommand(**command))
+    sup.step(still_observation(q, pitch, t), OperatorCommand(**command))
     return [e for e in sup.events if e.kind == "refused"]
 
 
@@ -70,7 +63,7 @@ def test_stand_to_a_height_out_of_reach_is_refused():
     sup, q, pitch = supervisor(Mode.KNEEL, "kneel")
     t = 0.0
     while not sup.controller(Mode.KNEEL).done:  # settle into the kneeling hold
-        sup.step(still(q, pitch, t), OperatorCommand())
+        sup.step(still_observation(q, pitch, t), OperatorCommand())
         t += 0.001
     refused = ask(sup, q, pitch, t, request=Request.STAND, com_height_m=0.95)
     assert len(refused) == 1 and "out of reach" in refused[0].message
@@ -91,7 +84,7 @@ def test_stand_from_crawling_kneels_first():
     sup.controller(Mode.CRAWL_TO_KNEEL).done = True
     q_kneel, t = np.asarray(KNEEL.q_rad), 0.001
     while sup.mode is not Mode.STANDUP and t < 2.0:
-        sup.step(still(q_kneel, KNEEL.torso_pitch_rad, t), OperatorCommand())
+        sup.step(still_observation(q_kneel, KNEEL.torso_pitch_rad, t), OperatorCommand())
         t += 0.001
     assert sup.mode is Mode.STANDUP
     modes = [e.data["to"] for e in sup.events if e.kind == "mode"]
@@ -128,16 +121,18 @@ def test_stands_up_from_kneeling_to_full_height(tmp_path):
 
 
 def test_a_failed_stand_up_returns_to_a_safe_kneel_and_may_be_tried_again(tmp_path):
-    """Just after lift-off the hips drop to a tenth of their torque: the torso is not
-    held, the knees come back down, and the robot is brought into its kneeling posture
-    with the reason logged. A later `stand` is taken."""
+    """Just after lift-off the hips drop to a tenth of their torque: the stand-up fails
+    (on ideal sensors the knees come back down at once; on the real parts it catches
+    itself but cannot bring the CoM to the median, and gives up after its time), and the
+    robot is brought into its kneeling posture with the reason logged. A later `stand`
+    is taken."""
     weak = [{"kind": "joint_weak", "t_s": 2.7, "duration_s": 8.0, "joint": f"{s}_hip_pitch",
              "torque_scale": 0.1} for s in DEFAULT.sides]
     scenario = Scenario.model_validate({
-        "description": "a stand-up that fails", "duration_s": 11.6,
+        "description": "a stand-up that fails", "duration_s": 13.6,
         "robot": {"initial": {"mode": "kneel"}},
         "operator": {"timeline": [{"t_s": 0.5, "request": "stand"},
-                                  {"t_s": 11.5, "request": "stand"}]},
+                                  {"t_s": 13.5, "request": "stand"}]},
         "disturbances": {"faults": weak}})
     m = run_scenario(scenario, tmp_path, plots=False).metrics
     assert m["completed"] and not m["fell"] and m["body_contacts"] == 0
@@ -145,10 +140,12 @@ def test_a_failed_stand_up_returns_to_a_safe_kneel_and_may_be_tried_again(tmp_pa
     assert [x["mode"] for x in m["modes"]] == ["kneel", "standup", "kneel", "standup"]
     events = [json.loads(line) for line in (tmp_path / "events.jsonl").read_text().splitlines()]
     failed = [e for e in events if e["kind"] == "warning" and "standup failed" in e["message"]]
-    assert len(failed) == 1 and "knees came back down" in failed[0]["message"]
+    assert len(failed) == 1
+    assert any(why in failed[0]["message"] for why in ("knees came back down",
+                                                       "did not settle at the median"))
     tel = read_telemetry(tmp_path / "telemetry.parquet")
     # Back on wheels and knee pads, in the kneeling posture and still, before the retry.
-    before = (tel["time_s"] > 10.5) & (tel["time_s"] < 11.5)
+    before = (tel["time_s"] > 12.5) & (tel["time_s"] < 13.5)
     assert (tel["contacts_knee"][before] > 0).all()
     assert np.abs(tel["com_x_m"][before] - KNEEL.com_m[0]).max() < 0.01
     assert np.abs(tel["com_vx_mps"][before]).max() < 0.01

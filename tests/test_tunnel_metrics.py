@@ -10,7 +10,7 @@ from wheelleg.eval.tunnel_metrics import tunnel_metrics
 from wheelleg.models.crawl_kinematics import crawl_posture, leg_reach
 from wheelleg.robot.dynamics import Dynamics
 from wheelleg.robot.params import DEFAULT
-from wheelleg.scenarios.schema import Scenario
+from wheelleg.scenarios.schema import Scenario, Sensors
 from wheelleg.sim.probes import RobotGeoms
 from wheelleg.sim.reach import GEOM_ROW, probe_columns
 from wheelleg.sim.simulation import Simulation
@@ -79,11 +79,10 @@ def test_no_lateral_error_where_nothing_can_make_one():
     the lateral error is zero by symmetry (1e-13 of rounding), reported as null."""
     x = np.linspace(0.0, 7.0, 701)
     tel = telemetry(x, np.full_like(x, 1e-13), np.full_like(x, 0.4), np.zeros_like(x))
-    symmetric = scenario(tunnels=[STRAIGHT_TUNNEL])
+    noisy = scenario(tunnels=[STRAIGHT_TUNNEL])  # the real parts, by default
+    symmetric = noisy.model_copy(update={"sensors": Sensors(model="ideal")})
     assert tunnel_metrics(tel, symmetric)["lateral_error_max_m"] is None
     # Any noise, or a start off the centreline, or a curve, and it is measured.
-    noisy = symmetric.model_copy(update={"sensors": symmetric.sensors.model_copy(
-        update={"encoder_noise_rad": 1e-4})})
     assert tunnel_metrics(tel, noisy)["lateral_error_max_m"] == pytest.approx(1e-13)
     assert tunnel_metrics(tel, STRAIGHT)["lateral_error_max_m"] == pytest.approx(1e-13)
 

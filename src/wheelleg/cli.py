@@ -31,10 +31,12 @@ def _load(name: str):
 
 def preflight(scenario) -> None:
     """Refuse, before any run folder exists, a scenario whose start cannot be set up or
-    whose expectations name a metric its run will not report."""
+    whose expectations name a metric its run will not report or whose path the robot
+    cannot follow."""
     from wheelleg.control.posture import balanced_stance, initial_posture
     from wheelleg.eval.catalogue import check_expectations
     from wheelleg.models.reachability import Unreachable
+    from wheelleg.planning.crawl_path import PathRefused, check_crawl_path
     from wheelleg.robot.dynamics import Dynamics
     from wheelleg.scenarios import ScenarioError
 
@@ -58,6 +60,10 @@ def preflight(scenario) -> None:
                 balanced_stance(h, dyn)
             except Unreachable as e:
                 raise BadInput(f"{where}: controllers.balance.{key}: {e}") from None
+    try:
+        check_crawl_path(scenario)
+    except PathRefused as e:
+        raise BadInput(f"{where}: {e.key}: {e}") from None
 
 
 def _video_field(name: str, text: str) -> dict:

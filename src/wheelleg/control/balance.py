@@ -11,7 +11,9 @@ The operator moves the references: the wheel-angle references advance at the spe
 the rate-limited v_ref and yaw rate, and a steady acceleration adds the tilt and torque
 that hold it (so the robot leans into it instead of lagging). The CoM height reference
 moves at a limited rate between the lowest and highest balanced stance; a height out of
-that range is refused with a logged reason.
+that range is refused with a logged reason. With a path on the map, the path moves them
+instead (`control/path_tracker.py`, from the pose estimate), and the operator's speed
+and yaw rate are refused, with a logged reason, until its end.
 
 The CoM height reference is the true height: the stance is chosen for the reference
 less the identified model error e_z (`control/com_height.py`). The identifier learns
@@ -35,6 +37,8 @@ from wheelleg.control.estimator import IDX, Estimator
 from wheelleg.control.events import Event, EventList, EventSink
 from wheelleg.control.joint_hold import joint_gains
 from wheelleg.control.lqr import DEFAULT_WEIGHTS, GainSchedule, LqrWeights
+from wheelleg.control.path_follower import CrawlPath
+from wheelleg.control.path_tracker import CurvatureTracker
 from wheelleg.control.posture import balanced_stance
 from wheelleg.control.time_law import min_jerk
 from wheelleg.control.types import Command, Observation, OperatorCommand
@@ -207,8 +211,18 @@ class BalanceController:
     def __init__(self, estimator: Estimator, config: BalanceConfig | None = None,
                  dt_s: float = 0.001, events: EventSink | None = None,
                  weights: LqrWeights = DEFAULT_WEIGHTS,
-                 com_height: ComHeightConfig | None = None) -> None:
+                 com_height: ComHeightConfig | None = None,
+                 path: CrawlPath | None = None) -> None:
+        """`path`: the operator's path, followed from the pose estimate (or refused, with
+        its reason, at the first start)."""
         self.estimator = estimator
+        self.path = path
+        self.tracker = None if path is None or path.balance_refusal is not None else \
+            CurvatureTracker(path.points_m, path.speed_mps)
+        """The path being followed; None without a path, or one refused."""
+        self._path_refused = False
+        self._setpoints_refused = False
+        self._following = False
         self.params = estimator.dyn.params
         self.config = config or BalanceConfig()
         self.dt = dt_s
@@ -269,6 +283,12 @@ class BalanceController:
         self.com_height.reset()
         self.sway = True
         self._sway_amplitude = self._sway_phase = self._height_offset = 0.0
+        path = self.path
+        if path is not None and path.balance_refusal is not None and not self._path_refused:
+            self._path_refused = True
+            self.events.emit(Event(observation.time_s, "refused", "path following refused "
+                                     f"while balancing: {path.balance_refusal}; driving on "
+                                     "the operator's setpoints", {"request": "path"}))
 
     def _set_height(self, t: float, h: float) -> None:
         c = self.config
@@ -284,6 +304,7 @@ class BalanceController:
         pend = self._pendulum
         self.h_m, self.I_theta = pend.h_m, pend.I_theta_kgm2
         self.K = self.schedule.update(pend.h_m, pend.I_theta_kgm2, pend.I_gamma_kgm2)
+        self.estimator.pendulum_model(pend.h_m, pend.I_theta_kgm2, pend.I_gamma_kgm2)
 
     def _support(self) -> None:
         """Every `schedule_period` cycles, between gain updates (to spread the work):
@@ -292,7 +313,32 @@ class BalanceController:
 
     # -- the loop -------------------------------------------------------------------
 
-    def step(self, observation: Observation, command: OperatorCommand) -> Command:
+    def _follow(self, t: float, command: OperatorCommand) -> tuple[float, float]:
+        """Speed [m/s] and yaw rate [rad/s] asked for: by the path while it is being
+        followed (the operator's own refused meanwhile), else by the operator."""
+        tracker = self.tracker
+        if tracker is None or tracker.done:
+            return command.v_mps, command.yaw_rate_radps
+        if (command.v_mps or command.yaw_rate_radps) and not self._setpoints_refused:
+            self._setpoints_refused = True
+            self.events.emit(Event(t, "refused", "speed and yaw rate refused: following the "
+                                     "path", {"request": "setpoints"}))
+        est = self.estimator
+        if not est.calibrated:
+            return 0.0, 0.0  # standing still while the gyro's bias is learnt
+        if not self._following:
+            self._following = True
+            self.events.emit(Event(t, "info", f"balance: following the path "
+                                     f"({tracker.length_m:.1f} m) from the pose estimate",
+                                     {"path_length_m": tracker.length_m}))
+        x, y = est.on_map()
+        v, kappa = tracker.command(x, y, est.x[IDX["heading_rad"]])
+        return v, v * kappa
+
+    def step(self, observation: Observation, command: OperatorCommand,
+             follow_path: bool = True) -> Command:
+        """The balance command; `follow_path` False drives by `command` alone (kneeling
+        down lowers the robot standing still)."""
         c, dt = self.config, self.dt
         # A controller that did not run last cycle takes over from the state now.
         if observation.time_s - self._t_last > 1.5 * dt:
@@ -301,6 +347,8 @@ class BalanceController:
         x = self.estimator.update(observation)
         if self._keep_asked:  # the height handed over stands until the operator's changes
             self._h_asked, self._keep_asked = command.com_height_m, False
+        v_cmd, yaw_cmd = (self._follow(observation.time_s, command) if follow_path
+                          else (command.v_mps, command.yaw_rate_radps))
         if command.com_height_m is not None and command.com_height_m != self._h_asked:
             self._h_asked = command.com_height_m
             self._set_height(observation.time_s, command.com_height_m)
@@ -316,9 +364,10 @@ class BalanceController:
         moving = self.h_ref != self.h_target
         # The correction moves the stance no faster than a height command does.
         self._height_offset = _toward(
-            self._height_offset, self.com_height.update(observation, x, moving),
+            self._height_offset, self.com_height.update(
+                observation, x, self.estimator.quat, self.estimator.attitude.rate, moving),
             c.height_rate_mps * dt)
-        still = command.v_mps == 0.0 and command.yaw_rate_radps == 0.0
+        still = v_cmd == 0.0 and yaw_cmd == 0.0
         asked = self._h_asked is not None  # an operator's height is one to hold truly
         learn = self.sway and asked and still and self.com_height.learned_s < c.identify_s
         target = c.sway_pitch_rad if learn else 0.0
@@ -326,10 +375,9 @@ class BalanceController:
                                        c.sway_pitch_rad * dt / c.sway_fade_s)
         self._sway_phase = (self._sway_phase + self._sway_w * dt) % (2 * pi)
         theta_ref, dtheta_ref, dphi_s, u_s = self.reference.step(
-            command.v_mps, self.h_m, self.I_theta,
+            v_cmd, self.h_m, self.I_theta,
             (self._sway_amplitude, self._sway_phase, self._sway_w))
-        self.yaw_rate_ref = _toward(self.yaw_rate_ref, command.yaw_rate_radps,
-                                    c.yaw_accel_max_radps2 * dt)
+        self.yaw_rate_ref = _toward(self.yaw_rate_ref, yaw_cmd, c.yaw_accel_max_radps2 * dt)
         turn = self.yaw_rate_ref * self.half_track / self.R
         # Wheel-angle references advance at the reference rates; the error the LQR sees
         # is saturated by dragging the reference along.
@@ -361,6 +409,10 @@ class BalanceController:
             cmd.q_ref[self._body] += (1.0 - fade) * self._joint_offset
             cmd.dq_ref[self._body] -= (dfade / T) * self._joint_offset
         return cmd
+
+    balancing = True
+    """It drives the wheels in torque on the pendulum model: the estimator predicts
+    over the delay with it."""
 
     def falling(self) -> bool:
         """The CoM tilt is past recovery."""

@@ -172,9 +172,12 @@ class ComHeightIdentifier:
         self.learned_s = 0.0
         """Time the identifier has learned for [s] since the stance last moved."""
 
-    def update(self, observation: Observation, x: np.ndarray, moving: bool = False) -> float:
-        """Take this cycle's sensors and the estimate vector `x` (`ESTIMATE_FIELDS`,
-        this cycle's), `moving` when the stance is changing; returns `offset_m`."""
+    def update(self, observation: Observation, x: np.ndarray, quat_wxyz: np.ndarray,
+               gyro_radps: tuple[float, float, float], moving: bool = False) -> float:
+        """Take this cycle's sensors, the estimate vector `x` (`ESTIMATE_FIELDS`, this
+        cycle's), the estimated torso attitude `quat_wxyz` (w, x, y, z, world from torso)
+        and bias-corrected gyro rate `gyro_radps` [rad/s] (`control/attitude.py`),
+        `moving` when the stance is changing; returns `offset_m`."""
         c, dyn = self.config, self.dyn
         t = observation.time_s
         cos_h, sin_h = dyn.heading
@@ -187,12 +190,12 @@ class ComHeightIdentifier:
             fx += cos_h * f[0] + sin_h * f[1]
             fz += f[2]
         # The torso's pitch about Sigma_w's y axis, and its rate from the gyro.
-        w, qx, qy, qz = observation.imu_quat.tolist()
+        w, qx, qy, qz = quat_wxyz.tolist()
         zx = 2.0 * (qx * qz + w * qy)
         zy = 2.0 * (qy * qz - w * qx)
         zz = 1.0 - 2.0 * (qx * qx + qy * qy)
         pitch = atan2(cos_h * zx + sin_h * zy, zz)
-        gx, gy, gz = observation.imu_gyro_radps.tolist()
+        gx, gy, gz = gyro_radps
         # World angular velocity R g, then its component about Sigma_w y = (-s, c, 0).
         r00, r01, r02 = 1 - 2 * (qy * qy + qz * qz), 2 * (qx * qy - w * qz), 2 * (qx * qz + w * qy)
         r10, r11, r12 = 2 * (qx * qy + w * qz), 1 - 2 * (qx * qx + qz * qz), 2 * (qy * qz - w * qx)

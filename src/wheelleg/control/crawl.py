@@ -10,7 +10,7 @@ control, only the motion.
   for tighter curves the hip roll stays at its limit and the wheels drive
   differentially (`plan_turn`). The wrist wheels are passive.
 - With a path, the speed and the curvature come from the path follower on the robot's
-  own odometry; without one, from the operator's v and yaw rate (or hip roll).
+  pose estimate (`control/pose.py`); without one, from the operator's v and yaw rate (or hip roll).
 
 Everything runs on the `Observation`. The per-cycle work is table look-ups: the
 validated postures of `crawl_posture` and their support torques are computed once, on
@@ -24,9 +24,9 @@ from math import inf
 
 import numpy as np
 
+from wheelleg.control.estimator import IDX, Estimator
 from wheelleg.control.events import Event, EventList, EventSink
 from wheelleg.control.joint_hold import joint_gains
-from wheelleg.control.odometry import Odometry
 from wheelleg.control.path_follower import CrawlPath, PathFollower
 from wheelleg.control.posture import support_feet
 from wheelleg.control.types import Command, Observation, OperatorCommand
@@ -45,7 +45,7 @@ from wheelleg.models.crawl_kinematics import (
 from wheelleg.models.reachability import Unreachable
 from wheelleg.robot.dynamics import Dynamics
 from wheelleg.robot.joints import INDEX, N_ACTUATED, WHEELS
-from wheelleg.robot.params import DEFAULT, SIDE_SIGN, RobotParams
+from wheelleg.robot.params import SIDE_SIGN, RobotParams
 from wheelleg.robot.rotations import pitch_quat
 
 HEIGHT_STEP_M = 0.001
@@ -182,23 +182,23 @@ def _toward(x: float, target: float, step: float) -> float:
 class CrawlController:
     """`step(observation, command) -> Command` while crawling; refusals go to `events`.
 
-    `path`: the operator's path (points on the map, speed, the robot's start pose) to
-    follow by odometry; None to drive from the operator's v and yaw rate, or hip roll.
+    `path`: the operator's path (points on the map, speed) to follow from the
+    estimator's pose; None to drive from the operator's v and yaw rate, or hip roll.
     """
 
-    def __init__(self, params: RobotParams = DEFAULT, dynamics: Dynamics | None = None,
-                 path: CrawlPath | None = None, events: EventSink | None = None,
-                 config: CrawlConfig | None = None) -> None:
-        self.params = params
+    def __init__(self, estimator: Estimator, path: CrawlPath | None = None,
+                 events: EventSink | None = None, config: CrawlConfig | None = None) -> None:
+        self.estimator = estimator
+        self.params = params = estimator.params
         self.config = c = config or CrawlConfig()
-        t = self.tables = crawl_tables(params, dynamics or Dynamics(params), c.min_radius_m)
+        t = self.tables = crawl_tables(params, estimator.dyn, c.min_radius_m)
         self.h_min_m, self.h_max_m = float(t.heights_m[0]), float(t.heights_m[-1])
         self.beta_max_rad = max_turn_hip_roll(params)
         self._fine, self._coarse = _Grid(t.heights_m), _Grid(t.coarse_heights_m)
         self._rolls, self._kappas = _Grid(t.ff_rolls_rad), _Grid(t.curvatures_per_m)
         self.events = EventList() if events is None else events
         self.follower = None if path is None else PathFollower(path.points_m, path.speed_mps)
-        self.odometry = Odometry(params, None if path is None else path.start)
+        self._wrists = tuple(f"{s}_wrist_wheel" for s in params.sides)
         self.command = Command()
         kp, kd = joint_gains(params)
         kd[list(WHEELS)] = c.wheel_kd_nmsprad
@@ -208,7 +208,7 @@ class CrawlController:
         self._hip = [INDEX[f"{s}_hip_pitch"] for s in params.sides]
         self._roll = [(INDEX[f"{s}_hip_roll"], SIDE_SIGN[s]) for s in params.sides]
         self._started = False
-        self._odometry_started = False
+        self._following = False
         self._t = 0.0
         self.height_target_m = 0.0
         """Accepted torso height the posture moves to [m]."""
@@ -228,8 +228,8 @@ class CrawlController:
 
     def start(self, observation: Observation) -> None:
         """Take over from the current posture: its torso height (16) from the measured
-        upper arm and thigh angles, its hip roll. The odometry counts from the path's
-        start pose on the first start and resumes from where it was on later ones."""
+        upper arm and thigh angles, its hip roll. Where it is on the map is the
+        estimator's pose, carried through the modes before."""
         q = observation.q
         alpha2 = -float(np.mean(q[self._shoulder]))
         beta2 = -float(np.mean(q[self._hip]))
@@ -238,11 +238,6 @@ class CrawlController:
         beta = float(np.mean([sign * q[i] for i, sign in self._roll]))
         self.hip_roll_rad = min(max(beta, -self.beta_max_rad), self.beta_max_rad)
         self.v_ref_mps = 0.0
-        if self._odometry_started:
-            self.odometry.resume(observation)
-        else:
-            self.odometry.reset(observation)
-            self._odometry_started = True
         self.command.q_ref[:] = self._posture_q()
         self.command.dq_ref[:] = 0.0
         self._t = observation.time_s
@@ -315,9 +310,17 @@ class CrawlController:
     def _motion(self, obs: Observation, command: OperatorCommand) -> tuple[float, float]:
         """Speed [m/s] and curvature [1/m] asked for, by the path or the operator."""
         if self.follower is not None:
-            odo = self.odometry
-            x, y = odo.point(odo.front_reach_m(obs))
-            v, kappa = self.follower.command(x, y, odo.heading_rad)
+            # The followed point is the wrist wheels' axle midpoint: the unsteered axle.
+            est = self.estimator
+            if not est.calibrated:
+                return 0.0, 0.0  # standing still while the gyro's bias is learnt
+            if not self._following:
+                self._following = True
+                self.events.emit(Event(obs.time_s, "info", "crawl: following the path "
+                                         f"({self.follower.length_m:.1f} m) from the pose "
+                                         "estimate", {"path_length_m": self.follower.length_m}))
+            x, y = est.on_map(self._wrists)
+            v, kappa = self.follower.command(x, y, est.x[IDX["heading_rad"]])
         else:
             v = command.v_mps
             kappa = command.yaw_rate_radps / v if abs(v) >= self.config.turn_min_speed_mps else 0.0
@@ -330,7 +333,7 @@ class CrawlController:
         t = observation.time_s
         dt = max(t - self._t, 0.0)
         self._t = t
-        self.odometry.update(observation)
+        self.estimator.update(observation)
         self._set_height(t, command.torso_height_m)
         c = self.config
         self.height_m = _toward(self.height_m, self.height_target_m, c.height_rate_mps * dt)

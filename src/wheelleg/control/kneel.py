@@ -225,6 +225,11 @@ class KneelController:
         return knee_clearance(self.estimator.dyn)
 
     @property
+    def balancing(self) -> bool:
+        """Lowering is balancing (the estimator predicts with the pendulum model)."""
+        return self.phase == "lower"
+
+    @property
     def needs_imu(self) -> bool:
         """Kneeling down stands on the IMU until the knees are down and still."""
         return self.phase != "kneeling"
@@ -370,7 +375,7 @@ class KneelController:
     def _lower(self, observation: Observation, x: np.ndarray) -> Command:
         c = self.config
         balance = self.balance
-        cmd = balance.step(observation, self._lowering)
+        cmd = balance.step(observation, self._lowering, follow_path=False)
         lowered = abs(balance.h_ref - c.lower_com_height_m) < 1e-9
         # Another try goes as soon as the balance controller has caught the robot.
         speed, rate = ((c.retry_speed_mps, c.retry_rate_radps) if self._retry

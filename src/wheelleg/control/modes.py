@@ -36,7 +36,6 @@ import numpy as np
 from wheelleg.control.balance import BalanceConfig, BalanceController
 from wheelleg.control.com_height import ComHeightConfig
 from wheelleg.control.crawl import CrawlConfig, CrawlController
-from wheelleg.control.dead_reckoning import AxleOdometry
 from wheelleg.control.estimator import Estimator
 from wheelleg.control.events import EventSink
 from wheelleg.control.joint_hold import JointHold, Passive, SafeDamping
@@ -97,10 +96,7 @@ class ModeContext:
     torso_pitch_rad: float
     """Its torso pitch [rad]."""
     crawl_path: CrawlPath | None
-    """The operator's path for crawling, None without one."""
-    dead_reckoning: AxleOdometry | None = None
-    """Where the robot has got to on the map since the run began (with a crawl path):
-    a crawl that begins after other modes counts its odometry from there."""
+    """The operator's path on the map, for the modes that drive; None without one."""
     built: dict[Mode, Controller] = field(default_factory=dict)
     """The controllers built so far, by mode."""
 
@@ -159,13 +155,6 @@ def _mid_motion(mode: Mode) -> dict[Request, str]:
     return {r: f"mid-motion: {mode.value} is under way" for r in Request if r is not Request.SAFE}
 
 
-def _crawl(c: ModeContext) -> CrawlController:
-    crawl = CrawlController(c.params, None, c.crawl_path, c.events, c.configs.crawl)
-    if c.dead_reckoning is not None and c.dead_reckoning.started:
-        crawl.odometry.start_pose = c.dead_reckoning.torso_pose()
-    return crawl
-
-
 MODES: dict[Mode, ModeSpec] = {
     Mode.PASSIVE: ModeSpec(build=lambda c: Passive(), refusals=NOTHING_TO_STAND_FROM,
                            start_poses=ANY_POSE),
@@ -178,12 +167,13 @@ MODES: dict[Mode, ModeSpec] = {
     Mode.BALANCE: ModeSpec(
         build=lambda c: BalanceController(c.estimator, c.configs.balance, events=c.events,
                                           weights=c.configs.lqr,
-                                          com_height=c.configs.com_height),
+                                          com_height=c.configs.com_height,
+                                          path=c.crawl_path),
         transitions={Request.KNEEL: Transition(Mode.KNEEL)},
         refusals={Request.STAND: "already balancing", Request.CRAWL: "kneel first"},
         needs_imu=True, fall="fall detected", start_poses=("stand", "squat")),
     Mode.CRAWL: ModeSpec(
-        build=_crawl,
+        build=lambda c: CrawlController(c.estimator, c.crawl_path, c.events, c.configs.crawl),
         transitions={**{r: Transition(Mode.CRAWL_TO_KNEEL)
                         for r in (Request.CRAWL_TO_KNEEL, Request.KNEEL)},
                      Request.STAND: Transition(Mode.CRAWL_TO_KNEEL, then=Request.STAND)},

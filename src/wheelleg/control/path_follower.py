@@ -1,10 +1,10 @@
-"""Path following for the operator: pure pursuit of a polyline from odometry.
+"""Path following for the operator: pure pursuit of a polyline from the pose estimate.
 
 The path is the operator's map (planned from the scenario by `planning.crawl_path`:
-waypoints, or the smoothest line through a tunnel); where the robot is on it comes from
-the robot's own odometry, never from the simulator. The follower answers with a speed
-and a path curvature for the crawling controller to realise (hip roll, then
-differential wheels, Section 3.3.2).
+waypoints, a course, or the smoothest line through a tunnel); where the robot is on it
+comes from the robot's own pose estimate (`control/pose.py`), never from the simulator.
+The follower answers with a speed and a path curvature for the crawling controller to
+realise (hip roll, then differential wheels, Section 3.3.2).
 
 Pure pursuit steers the point of the robot whose velocity is along its heading: for the
 crawling robot, the midpoint of the wrist wheels' axles, the one axle that is never
@@ -20,8 +20,6 @@ from itertools import pairwise
 from math import copysign, cos, inf, sin, sqrt
 
 import numpy as np
-
-from wheelleg.control.odometry import Pose2D
 
 LOOKAHEAD_M = 0.8
 """Pure-pursuit look-ahead distance [m] (assumed: a little less than the wheelbase,
@@ -45,15 +43,14 @@ more than a 0.5 m radius."""
 
 @dataclass(frozen=True)
 class CrawlPath:
-    """A path for the crawling robot, in the operator's map frame."""
+    """A path on the operator's map, for the modes that drive."""
 
     points_m: np.ndarray
     """Line to follow, in order, (N, 2) [m]."""
     speed_mps: float
     """Speed along it [m/s]."""
-    start: Pose2D
-    """The robot's torso origin and heading on the map at the start: where the operator
-    put it, which the odometry counts from."""
+    balance_refusal: str | None = None
+    """Why the balancing robot does not follow it (None: it does)."""
 
 
 def simplify(points: np.ndarray, tol_m: float = 1e-6) -> np.ndarray:

@@ -15,11 +15,12 @@ from wheelleg.robot.params import RobotParams
 from wheelleg.robot.rotations import pitch_quat
 
 
-def tilt_rad(imu_quat: np.ndarray, pitch_rad: float) -> float:
+def tilt_rad(quat_wxyz: np.ndarray, pitch_rad: float) -> float:
     """Angle [rad] between the world vertical and the torso axis that is vertical when
     the torso is pitched `pitch_rad` [rad] about y, whatever its heading: how far the
-    IMU attitude (w, x, y, z) has tipped from that nominal one."""
-    w, x, y, z = imu_quat.tolist()
+    attitude `quat_wxyz` (w, x, y, z; the estimate's, or the truth's in evaluation) has
+    tipped from that nominal one."""
+    w, x, y, z = quat_wxyz.tolist()
     # Third row of the rotation matrix times the nominal vertical (-sin p, 0, cos p).
     up = (-2.0 * (x * z - w * y) * sin(pitch_rad)
           + (1.0 - 2.0 * (x * x + y * y)) * cos(pitch_rad))

@@ -17,11 +17,11 @@ from math import degrees
 
 import numpy as np
 
-from wheelleg.control.dead_reckoning import AxleOdometry
-from wheelleg.control.estimator import Estimator
+from wheelleg.control.estimator import Estimator, EstimatorConfig
 from wheelleg.control.events import Event, EventList, EventSink
 from wheelleg.control.modes import MODES, ControllerConfigs, ModeContext, Transition
 from wheelleg.control.path_follower import CrawlPath
+from wheelleg.control.pose import Pose2D
 from wheelleg.control.posture import tilt_rad
 from wheelleg.control.types import Command, Controller, Mode, Observation, OperatorCommand, Request
 from wheelleg.robot.dynamics import Dynamics
@@ -51,18 +51,19 @@ class Supervisor:
     def __init__(self, initial_mode: Mode, pose: str, q_initial: np.ndarray,
                  torso_pitch_rad: float, params: RobotParams = DEFAULT,
                  crawl_path: CrawlPath | None = None, events: EventSink | None = None,
-                 configs: ControllerConfigs | None = None) -> None:
+                 configs: ControllerConfigs | None = None, start: Pose2D | None = None,
+                 estimator: EstimatorConfig | None = None) -> None:
+        """`start`: where the operator puts the robot on the map; `estimator`: the
+        estimator's tuning and the bus timing."""
         if initial_mode not in MODES:
             raise ValueError(f"no controller for initial mode {initial_mode.value!r}")
         self.params = params
         self.events = EventList() if events is None else events
         self.dynamics = Dynamics(params)
-        self.estimator = Estimator(self.dynamics)
-        self.dead_reckoning = None if crawl_path is None else AxleOdometry(self.estimator,
-                                                                            crawl_path.start)
+        self.estimator = Estimator(self.dynamics, estimator, start, torso_pitch_rad)
         self.modes = ModeContext(params, self.dynamics, self.estimator, self.events,
                                  configs or ControllerConfigs(), np.asarray(q_initial), pose,
-                                 torso_pitch_rad, crawl_path, self.dead_reckoning)
+                                 torso_pitch_rad, crawl_path)
         self.mode = initial_mode
         self._spec = MODES[initial_mode]
         self._current = self.modes.controller(initial_mode)  # ready before the first cycle
@@ -158,8 +159,6 @@ class Supervisor:
         elif observation.imu_age_s == 0.0:
             self._imu_warned = False
         self.estimator.update(observation)
-        if self.dead_reckoning is not None:
-            self.dead_reckoning.update(t)
         if not self._fresh:  # a mode just entered: its `done` or `failure` is the last time's
             self._hand_over(t)
         # A mode controller that can tell it has failed (balance, kneeling) says so;
@@ -171,7 +170,7 @@ class Supervisor:
             what = spec.fall or f"{self.mode.value} failed"
             self._switch(t, Mode.SAFE, f"{what}: CoM tilt {theta:.2f} rad", "fault")
         elif not self._fresh and spec.attitude is not None:
-            tilt = tilt_rad(observation.imu_quat, spec.attitude(self.modes))
+            tilt = tilt_rad(self.estimator.quat, spec.attitude(self.modes))
             if tilt > TIP_OVER_RAD:
                 self._switch(t, Mode.SAFE, f"{self.mode.value} failed: torso tipped "
                              f"{degrees(tilt):.0f} deg from its attitude", "fault")
@@ -180,4 +179,7 @@ class Supervisor:
             self._fresh = False
             if hasattr(controller, "start"):
                 controller.start(observation)
-        return controller.step(observation, command)
+        cmd = controller.step(observation, command)
+        self.estimator.sent(cmd, observation)
+        self.estimator.balancing = getattr(controller, "balancing", False)
+        return cmd

@@ -22,12 +22,12 @@ class Observation:
 
     time_s: float
     """Controller clock [s]."""
-    imu_quat: np.ndarray
-    """Torso attitude from the IMU's filter, world-from-torso, (w, x, y, z)."""
     imu_gyro_radps: np.ndarray
-    """Torso angular velocity in the torso frame [rad/s], (3,)."""
+    """The IMU's angular rate reading, torso frame [rad/s], (3,): with the part's noise
+    and bias. There is no attitude reading: the IMU is a gyro and an accelerometer, and
+    the attitude is the estimator's (`control/attitude.py`)."""
     imu_accel_mps2: np.ndarray
-    """Specific force in the torso frame [m/s^2], (3,)."""
+    """The IMU's specific force reading, torso frame [m/s^2], (3,)."""
     q: np.ndarray
     """Actuated joint positions, `wheelleg.robot.joints` order [rad], (14,). Wheel
     encoders count continuously."""
@@ -37,6 +37,9 @@ class Observation:
     """Force of the calf on the wheel assembly in each ankle frame [N], (2, 3)."""
     ankle_torque_nm: np.ndarray
     """Torque of the calf on the wheel assembly in each ankle frame [N m], (2, 3)."""
+    latency_s: float = 0.0
+    """How old every reading is when the controller gets it [s]: sampled at
+    time_s - latency_s, as the bus's timestamps tell (EtherCAT distributed clocks)."""
     imu_age_s: float = 0.0
     """Age of the IMU reading [s]: 0 when fresh; through a dropout the driver keeps the
     last reading and says how old it is."""

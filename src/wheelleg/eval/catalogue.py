@@ -25,8 +25,10 @@ from wheelleg.eval.balance_metrics import (
 from wheelleg.eval.drive_metrics import drive_metrics
 from wheelleg.eval.kneel_metrics import kneel_metrics, motion_metrics
 from wheelleg.eval.metrics import generic_metrics
+from wheelleg.eval.pose_metrics import path_metrics, pose_metrics
 from wheelleg.eval.standup_metrics import standup_metrics
 from wheelleg.eval.tunnel_metrics import tunnel_metrics
+from wheelleg.planning.crawl_path import crawl_path
 from wheelleg.scenarios.loader import ScenarioError
 from wheelleg.scenarios.schema import Scenario
 
@@ -67,6 +69,8 @@ GROUPS = (
                 lambda s: any(e.com_height_m is not None for e in s.operator.timeline)),
     MetricGroup(push_metrics, lambda s: bool(s.disturbances.pushes)),
     MetricGroup(tunnel_metrics, lambda s: bool(s.world.tunnels)),
+    MetricGroup(pose_metrics, lambda s: True),
+    MetricGroup(path_metrics, lambda s: crawl_path(s) is not None),
     MetricGroup(kneel_metrics, lambda s: "kneel" in _requests(s)),
     MetricGroup(motion_metrics, lambda s: bool(_requests(s) & MOTION_REQUESTS)),
     MetricGroup(standup_metrics, lambda s: "stand" in _requests(s), reads_events=True),

@@ -25,7 +25,6 @@ _ANKLE = tuple(f"{s}_{a}" for s in DEFAULT.sides for a in _XYZ)
 
 OBSERVATION_FIELDS: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("time_s", ("",)),
-    ("imu_quat", ("w", "x", "y", "z")),
     ("imu_gyro_radps", _XYZ),
     ("imu_accel_mps2", _XYZ),
     ("q", tuple(ACTUATED)),
@@ -33,6 +32,7 @@ OBSERVATION_FIELDS: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("ankle_force_n", _ANKLE),
     ("ankle_torque_nm", _ANKLE),
     ("imu_age_s", ("",)),
+    ("latency_s", ("",)),
 )
 """`Observation` fields in record order, with the suffix of each of their columns."""
 COMMAND_FIELDS = ("tau_ff", "q_ref", "dq_ref", "kp", "kd")
@@ -46,7 +46,7 @@ def _name(prefix: str, field: str, suffix: str) -> str:
 
 
 OBSERVATION_COLUMNS = [_name("obs", f, s) for f, sub in OBSERVATION_FIELDS for s in sub]
-"""Column names of the recorded observation: `obs_q_left_knee`, `obs_imu_quat_w`, ..."""
+"""Column names of the recorded observation: `obs_q_left_knee`, `obs_imu_gyro_radps_x`, ..."""
 COMMAND_COLUMNS = [f"cmd_{f}_{j}" for f in COMMAND_FIELDS for j in ACTUATED]
 """Column names of the recorded command: `cmd_tau_ff_left_knee`, `cmd_kp_left_knee`, ..."""
 OPERATOR_COLUMNS = ["v_cmd_mps", "yaw_rate_cmd_radps", "com_height_cmd_m",
@@ -65,9 +65,9 @@ def _slices(fields) -> list[tuple[str, slice]]:
 
 _OBS = _slices(OBSERVATION_FIELDS)
 # `Records.capture` writes these slices out by hand (a loop over them costs twice as much).
-assert [s for _, s in _OBS] == [slice(0, 1), slice(1, 5), slice(5, 8), slice(8, 11),
-                                slice(11, 25), slice(25, 39), slice(39, 45), slice(45, 51),
-                                slice(51, 52)]
+assert [s for _, s in _OBS] == [slice(0, 1), slice(1, 4), slice(4, 7), slice(7, 21),
+                                slice(21, 35), slice(35, 41), slice(41, 47), slice(47, 48),
+                                slice(48, 49)]
 _CMD = _slices((f, ACTUATED) for f in COMMAND_FIELDS)
 _REQUEST_INDEX = {r: REQUESTS.index(r.value) for r in Request}
 
@@ -84,14 +84,14 @@ class Records:
         """Copy this cycle's observation, operator command and command into `row`."""
         o = self.obs[row]
         o[0] = obs.time_s
-        o[1:5] = obs.imu_quat
-        o[5:8] = obs.imu_gyro_radps
-        o[8:11] = obs.imu_accel_mps2
-        o[11:25] = obs.q
-        o[25:39] = obs.dq
-        o[39:45].reshape(2, 3)[:] = obs.ankle_force_n
-        o[45:51].reshape(2, 3)[:] = obs.ankle_torque_nm
-        o[51] = obs.imu_age_s
+        o[1:4] = obs.imu_gyro_radps
+        o[4:7] = obs.imu_accel_mps2
+        o[7:21] = obs.q
+        o[21:35] = obs.dq
+        o[35:41].reshape(2, 3)[:] = obs.ankle_force_n
+        o[41:47].reshape(2, 3)[:] = obs.ankle_torque_nm
+        o[47] = obs.imu_age_s
+        o[48] = obs.latency_s
         self.op[row] = (op.v_mps, op.yaw_rate_radps, _nan(op.com_height_m),
                         _nan(op.torso_height_m), _nan(op.hip_roll_rad),
                         -1 if op.request is None else _REQUEST_INDEX[op.request])
@@ -121,7 +121,8 @@ def observation(row: np.ndarray) -> Observation:
     for f in ("ankle_force_n", "ankle_torque_nm"):
         values[f] = values[f].reshape(2, 3)
     return Observation(time_s=float(values.pop("time_s")[0]),
-                       imu_age_s=float(values.pop("imu_age_s")[0]), **values)
+                       imu_age_s=float(values.pop("imu_age_s")[0]),
+                       latency_s=float(values.pop("latency_s")[0]), **values)
 
 
 def operator_command(row: np.ndarray) -> OperatorCommand:

@@ -25,6 +25,7 @@ from wheelleg.eval.telemetry import TelemetryWriter, read_telemetry
 from wheelleg.loop import Progress, Realtime, RunLoop, stop_on_signals
 from wheelleg.models.kneel import stable_region
 from wheelleg.operator.timeline import Timeline
+from wheelleg.planning.crawl_path import crawl_path
 from wheelleg.scenarios.loader import scenario_yaml
 from wheelleg.scenarios.schema import Scenario
 from wheelleg.sim.engines import make_robot
@@ -136,7 +137,9 @@ def write_plots(tel: dict[str, np.ndarray], out: Path, scenario: Scenario) -> No
     stand-up's (Figure 18) with the lift-offs the controller logged."""
     requests = {e.request for e in scenario.operator.timeline}
     region = stable_region(true_params(scenario)) if "kneel" in requests else None
-    plot_run(tel, out, scenario, region, rated_torques(tel, scenario))
+    path = crawl_path(scenario)
+    plot_run(tel, out, scenario, region, rated_torques(tel, scenario),
+             None if path is None else path.points_m)
     t, margins = static_support(tel, placed_kneeling=scenario.robot.initial.pose == "kneel")
     if margins.size:
         plot_support_margin(tel["time_s"], t, margins, out / "support_margin.png",

@@ -6,9 +6,13 @@ so that a replay drives exactly the supervisor the run had; no simulator is load
 
 from __future__ import annotations
 
+from math import radians
+
 import numpy as np
 
+from wheelleg.control.estimator import EstimatorConfig
 from wheelleg.control.events import EventSink
+from wheelleg.control.pose import Pose2D
 from wheelleg.control.posture import initial_posture
 from wheelleg.control.supervisor import Supervisor
 from wheelleg.control.types import Mode
@@ -27,9 +31,12 @@ def start_posture(scenario: Scenario) -> tuple[np.ndarray, float]:
 def supervisor(scenario: Scenario, events: EventSink,
                start: tuple[np.ndarray, float] | None = None) -> Supervisor:
     """The supervisor of `scenario` (`start`: its `start_posture`, computed when None),
-    in its start mode and pose, with its tuning and its crawl path: all that the
-    controllers know of the scenario."""
+    in its start mode and pose, with its tuning, its crawl path, where it starts on the
+    map and the bus's command latency: all that the controllers know of the scenario."""
     q0, pitch0 = start_posture(scenario) if start is None else start
     init = scenario.robot.initial
     return Supervisor(Mode(init.mode), init.pose, q0, pitch0, crawl_path=crawl_path(scenario),
-                      events=events, configs=configs(scenario.controllers))
+                      events=events, configs=configs(scenario.controllers),
+                      start=Pose2D(init.x_m, init.y_m, radians(init.yaw_deg)),
+                      estimator=EstimatorConfig(
+                          command_latency_s=scenario.sensors.command_latency_ms * 1e-3))

@@ -35,9 +35,7 @@ def laterally_symmetric(scenario: Scenario) -> bool:
     on_line = start is not None and abs(init.yaw_deg - start.yaw_deg) < 1e-9 and abs(
         -np.sin(np.radians(start.yaw_deg)) * (init.x_m - start.x_m)
         + np.cos(np.radians(start.yaw_deg)) * (init.y_m - start.y_m)) < 1e-9
-    quiet = not (s.imu_attitude_noise_rad or s.imu_gyro_noise_radps or s.imu_accel_noise_mps2
-                 or s.encoder_noise_rad or s.encoder_velocity_noise_radps
-                 or any(s.imu_gyro_bias_radps))
+    quiet = s.model == "ideal" and not any(s.gyro_bias_radps or ())
     undisturbed = not scenario.disturbances.pushes and not scenario.disturbances.faults
     return (straight and on_line and quiet and undisturbed
             and scenario.robot.perturbation.com_offset_m[1] == 0.0)

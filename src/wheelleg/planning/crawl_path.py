@@ -1,28 +1,36 @@
 """The crawl path planned from a scenario's map, for the path follower (`control.path_follower`).
 
-The operator's path is the scenario's waypoints, or a tunnel's centreline from the
-scenario geometry. A tunnel's centreline can curve tighter than the robot turns (hip
-roll alone turns no tighter than about 3 m, (17)-(20)). Inside the tunnel the robot may
-use the room its walls leave it, so the line followed there is the smoothest one within
+The operator's path is the scenario's waypoints, a course of segments, or a tunnel's
+centreline from the scenario geometry. A tunnel's centreline can curve tighter than the
+robot turns (hip roll alone turns no tighter than about 3 m, (17)-(20)). Inside the
+tunnel the robot may use the room its walls leave it, so the line followed there is the
+smoothest one within
 that corridor (`smoothest_line`): wide out, clip the inside, wide out again, as a driver
-takes a bend. Planning reads the scenario; the controllers never do.
+takes a bend. A path the crawling robot cannot turn along at all is refused before the
+run (`check_crawl_path`). Planning reads the scenario; the controllers never do.
 """
 
 from __future__ import annotations
 
 from contextlib import suppress
-from math import ceil, radians
+from itertools import pairwise
+from math import ceil, cos, inf, radians
 
 import numpy as np
 import quadprog
 
-from wheelleg.control.odometry import Pose2D
 from wheelleg.control.path_follower import CrawlPath
 from wheelleg.control.posture import DEFAULT_TORSO_HEIGHT_M
-from wheelleg.models.crawl_kinematics import crawl_posture, min_turn_radius
+from wheelleg.models.crawl_kinematics import crawl_posture, max_turn_hip_roll, min_turn_radius
 from wheelleg.models.reachability import Unreachable
 from wheelleg.robot.params import DEFAULT, RobotParams
-from wheelleg.scenarios.geometry import Pose2, centreline, exit_pose
+from wheelleg.scenarios.geometry import (
+    Pose2,
+    centreline,
+    exit_pose,
+    polyline_distance,
+    tunnel_polyline,
+)
 from wheelleg.scenarios.schema import Scenario
 
 RUN_IN_M = 1.0
@@ -125,25 +133,147 @@ def tightest_turn(scenario: Scenario, params: RobotParams = DEFAULT) -> float:
 
 
 def crawl_path(scenario: Scenario, params: RobotParams = DEFAULT) -> CrawlPath | None:
-    """The scenario's operator path, None without one: its waypoints as given, or
-    the smoothest line through the followed tunnel for the robot's turning
-    (`smoothest_line`, `tightest_turn`), from `RUN_IN_M` before its entrance to
-    `RUN_OUT_M` past its exit."""
+    """The scenario's operator path, None without one: its waypoints as given, its
+    course of segments, or the smoothest line through the followed tunnel for the
+    robot's turning (`smoothest_line`, `tightest_turn`), from `RUN_IN_M` before its
+    entrance to `RUN_OUT_M` past its exit. A path that enters a tunnel lower than the
+    standing robot, however given, is refused while balancing."""
     path = scenario.operator.path
     if path is None:
         return None
     if path.waypoints_m is not None:
         points = np.asarray(path.waypoints_m, dtype=float)
+    elif path.segments is not None:
+        points = centreline(path)
     else:
         tunnel = scenario.world.tunnels[path.follow_tunnel]
-        st = tunnel.start
-        before = Pose2(st.x_m, st.y_m, radians(st.yaw_deg)).advance(-RUN_IN_M)
-        after = exit_pose(tunnel).advance(RUN_OUT_M)
-        line = np.vstack(((before.x, before.y), centreline(tunnel), (after.x, after.y)))
-        room = tunnel.width_m / 2 - crawl_half_width(params) - WALL_MARGIN_M
-        points = smoothest_line(line, room, 1.0 / (TURN_MARGIN * tightest_turn(scenario,
-                                                                               params)))
-    init = scenario.robot.initial
-    return CrawlPath(points, path.speed_mps, Pose2D(init.x_m, init.y_m, radians(init.yaw_deg)))
+        points = _tunnel_line(tunnel, tightest_turn(scenario, params), params)
+    return CrawlPath(points, path.speed_mps, _balance_refusal(scenario, points, params))
 
+
+def _balance_refusal(scenario: Scenario, points: np.ndarray, params: RobotParams) -> str | None:
+    """Why the balancing robot may not follow the path `points` (N, 2) [m]: it enters a
+    tunnel lower than the standing robot (the first such); None if it enters none."""
+    along = _resampled(points, PASSAGE_SAMPLE_M)
+    for i, tunnel in enumerate(scenario.world.tunnels):
+        if tunnel.clearance_m >= params.geometry.height:
+            continue
+        line = tunnel_polyline(tunnel)
+        lateral, s = polyline_distance(line, along)
+        length = float(np.linalg.norm(np.diff(line, axis=0), axis=1).sum())
+        if np.any((np.abs(lateral) < tunnel.width_m / 2) & (s > 0.0) & (s < length)):
+            return (f"it runs through world.tunnels[{i}], {tunnel.clearance_m:.2f} m high: "
+                    "only crawling passes it")
+    return None
+
+
+PASSAGE_SAMPLE_M = 0.05
+"""Spacing of the points at which a path is tested for entering a tunnel [m] (assumed:
+finer than any wall a path could cross unseen)."""
+
+
+def _resampled(points: np.ndarray, spacing_m: float) -> np.ndarray:
+    """The polyline `points` (N, 2) [m] with points at most `spacing_m` [m] apart."""
+    out = [points[:1]]
+    for a, b in pairwise(points):
+        n = max(1, ceil(float(np.linalg.norm(b - a)) / spacing_m))
+        out.append(a + (b - a) * (np.arange(1, n + 1) / n)[:, None])
+    return np.vstack(out)
+
+
+WAYPOINT_TOLERANCE_M = 0.3
+"""How far from a waypoint's corner the crawling robot may pass [m] (assumed: a
+waypoint marks a place to pass, not a point to touch): a corner it cannot round within
+this is refused."""
+RADIUS_SLACK = 0.99
+"""A planned line is within the robot's turning if its tightest radius is at least this
+fraction of hip roll's tightest (the discrete line's own curvature errs by a per cent)."""
+
+
+class PathRefused(Exception):
+    """A path the crawling robot cannot follow: `key` is the scenario key to blame, the
+    message says the radius asked and the radius possible."""
+
+    def __init__(self, key: str, message: str) -> None:
+        super().__init__(message)
+        self.key = key
+
+
+def crawls(scenario: Scenario) -> bool:
+    """The scenario has the robot crawl: it starts crawling or asks to."""
+    requests = {e.request for e in scenario.operator.timeline}
+    return scenario.robot.initial.mode == "crawl" or bool(requests & {"crawl",
+                                                                       "kneel_to_crawl"})
+
+
+def widest_line_radius(radius_m: float, angle_rad: float, room_m: float) -> float:
+    """Radius [m] of the widest arc that takes a bend of centreline radius `radius_m`
+    [m] (0: a corner) turning `angle_rad` [rad] within `room_m` [m] either side of the
+    centreline, as a driver takes it: wide in, clipping the inside at the apex, wide
+    out (with straight enough before and after it). The arc is tangent to the two outer
+    edges, R_o = R_c + d from the bend's centre, and passes the inner apex, R_i = R_c - d
+    (a corner's inner apex is d / cos(a/2) inside it): with a the angle turned,
+    R = (R_o - R_i cos(a/2)) / (1 - cos(a/2))."""
+    c = cos(0.5 * abs(angle_rad))
+    if c >= 1.0:
+        return inf
+    inner = radius_m - room_m if radius_m > 0.0 else -room_m / c
+    return (radius_m + room_m - inner * c) / (1.0 - c)
+
+
+def check_crawl_path(scenario: Scenario, params: RobotParams = DEFAULT) -> None:
+    """Raise `PathRefused` if the scenario crawls along a path tighter than the robot
+    turns, hip roll's tightest at the scenario's torso heights, (17)-(18)
+    (`tightest_turn`): a course arc, a waypoint corner that cannot be rounded within
+    `WAYPOINT_TOLERANCE_M`, or a tunnel curve that cannot be taken within its walls
+    (`widest_line_radius`, each bend of the polyline or each arc of the tunnel alone)."""
+    path = scenario.operator.path
+    if path is None or not crawls(scenario):
+        return
+    possible = RADIUS_SLACK * tightest_turn(scenario, params)
+    limit = (f"crawling turns no tighter than {possible / RADIUS_SLACK:.2f} m (hip roll "
+             f"(17)-(18), Table 1's {np.degrees(max_turn_hip_roll(params)):.0f} deg adduction "
+             "limit)")
+    if path.segments is not None:
+        for j, seg in enumerate(path.segments):
+            if seg.arc_radius_m is not None and seg.arc_radius_m < possible:
+                raise PathRefused(f"operator.path.segments[{j}].arc_radius_m",
+                                  f"a {seg.arc_radius_m:g} m arc; {limit}")
+        return
+    if path.waypoints_m is not None:
+        points = np.asarray(path.waypoints_m, dtype=float)
+        d = np.diff(points, axis=0)
+        turns = np.diff(np.unwrap(np.arctan2(d[:, 1], d[:, 0])))
+        for k, turn in enumerate(turns):
+            radius = widest_line_radius(0.0, float(turn), WAYPOINT_TOLERANCE_M)
+            if radius < possible:
+                raise PathRefused(f"operator.path.waypoints_m[{k + 1}]",
+                                  f"the {np.degrees(abs(turn)):.0f} deg corner needs a "
+                                  f"{radius:.2f} m turn to pass within "
+                                  f"{WAYPOINT_TOLERANCE_M:g} m of it; {limit}")
+        return
+    t = path.follow_tunnel
+    tunnel = scenario.world.tunnels[t]
+    room = tunnel.width_m / 2 - crawl_half_width(params)
+    for j, seg in enumerate(tunnel.segments):
+        if seg.arc_radius_m is None:
+            continue
+        radius = widest_line_radius(seg.arc_radius_m, radians(seg.angle_deg), room)
+        if radius < possible:
+            raise PathRefused(f"world.tunnels[{t}].segments[{j}].arc_radius_m",
+                              f"the {seg.arc_radius_m:g} m curve needs a {radius:.2f} m turn "
+                              f"with all the room the {tunnel.width_m:g} m wide walls leave; "
+                              f"{limit}")
+
+
+def _tunnel_line(tunnel, possible_m: float, params: RobotParams) -> np.ndarray:
+    """The smoothest line through the tunnel for a robot turning no tighter than
+    `possible_m` [m] (with `TURN_MARGIN`), from `RUN_IN_M` before its entrance to
+    `RUN_OUT_M` past its exit, (N, 2) [m]."""
+    st = tunnel.start
+    before = Pose2(st.x_m, st.y_m, radians(st.yaw_deg)).advance(-RUN_IN_M)
+    after = exit_pose(tunnel).advance(RUN_OUT_M)
+    line = np.vstack(((before.x, before.y), centreline(tunnel), (after.x, after.y)))
+    room = tunnel.width_m / 2 - crawl_half_width(params) - WALL_MARGIN_M
+    return smoothest_line(line, room, 1.0 / (TURN_MARGIN * possible_m))
 

@@ -152,6 +152,7 @@ class Dynamics:
         """cos, sin of Sigma_w's heading in that frame."""
         self._com = np.zeros(3)
         self._com_velocity = np.zeros(3)
+        self.axle_velocity = (0.0, 0.0, 0.0)
         self._jacobians = False
 
     def configuration(self, imu_quat_wxyz: np.ndarray, q_act: np.ndarray) -> np.ndarray:
@@ -204,6 +205,8 @@ class Dynamics:
         uz = (M * gz - mw * vz) / Mb - 0.5 * vz
         self._com_velocity = np.array((cy * ux + sy * uy, cy * uy - sy * ux, uz))
         self._origin, self._heading = (ox, oy, oz), (cy, sy)
+        self.axle_velocity = (0.5 * vx, 0.5 * vy, 0.5 * vz)
+        """Velocity of the axle midpoint relative to the torso origin, world axes [m/s]."""
         self._jacobians = False
 
     def _joint_jacobians(self) -> None:

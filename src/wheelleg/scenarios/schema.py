@@ -31,6 +31,7 @@ from wheelleg.control.types import Request as ControlRequest
 from wheelleg.robot.joints import ACTUATED
 from wheelleg.robot.tree import build_tree
 from wheelleg.scenarios.controllers import CONFIGS, configs, keys_model
+from wheelleg.scenarios.geometry import centreline
 
 ROBOT_BODIES: tuple[str, ...] = tuple(b.name for b in build_tree().bodies if b.inertial.mass_kg > 0)
 """Bodies a push may act on: the robot's links with mass (massless frames excluded)."""
@@ -92,6 +93,7 @@ experiment here, and much larger shapes break MuJoCo's inertia checks."""
 Length = Annotated[float, Field(gt=0, le=WORLD_SIZE_M)]
 Coordinate = Annotated[float, Field(ge=-WORLD_SIZE_M, le=WORLD_SIZE_M)]
 LengthVec3 = Annotated[tuple[Length, Length, Length], _fixed_length(3)]
+CoordinateVec2 = Annotated[tuple[Coordinate, Coordinate], _fixed_length(2)]
 CoordinateVec3 = Annotated[tuple[Coordinate, Coordinate, Coordinate], _fixed_length(3)]
 
 
@@ -334,20 +336,59 @@ class Robot(StrictModel):
 # --- sensors -----------------------------------------------------------------------
 
 
-class Sensors(StrictModel):
-    """Sensor imperfections; noises are standard deviations of white Gaussian noise."""
+MAX_LATENCY_MS = 50
+"""Longest observation latency a scenario may ask for [ms]: the estimator predicts over
+the delay from its model, and beyond some 40 ms the balance loop's margin is gone
+(benchmarks/sweep_latency.py)."""
+MAX_COMMAND_LATENCY_MS = 10
+"""Longest command latency a scenario may ask for [ms] (an EtherCAT bus gives 1-2)."""
+SENSOR_DEFAULTS = {"realistic": {"latency_ms": 1, "command_latency_ms": 1},
+                   "ideal": {"latency_ms": 0, "command_latency_ms": 0}}
+"""Latencies of each sensor model when the scenario gives none [ms]: one EtherCAT cycle
+each way for the real bus."""
 
-    imu_attitude_noise_rad: NonNegativeFloat = Field(0.0, description="Per axis [rad].")
-    imu_gyro_noise_radps: NonNegativeFloat = Field(0.0, description="Per axis [rad/s].")
-    imu_gyro_bias_radps: Vec3 = Field((0.0, 0.0, 0.0), description="Constant bias [rad/s].")
-    imu_accel_noise_mps2: NonNegativeFloat = Field(0.0, description="Per axis [m/s²].")
-    encoder_noise_rad: NonNegativeFloat = Field(0.0, description="Joint position [rad].")
-    encoder_velocity_noise_radps: NonNegativeFloat = Field(
-        0.0, description="Joint velocity [rad/s]."
-    )
-    latency_ms: int = Field(
-        0, ge=0, le=50, description="Observation delay in 1 ms control cycles [ms]."
-    )
+
+class Sensors(StrictModel):
+    """The robot's sensors: the real parts of `sim/sensors.py` (a Bosch BMI088 IMU,
+    17-bit absolute encoders on the joints and hub motors, an EtherCAT bus), or ideal
+    ones (exact readings, no delay unless one is asked for)."""
+
+    model: Literal["realistic", "ideal"] = Field(
+        "realistic", description="realistic: the parts' noise, bias, resolution and "
+        "latency; ideal: exact readings.")
+    latency_ms: int | None = Field(
+        None, ge=0, le=MAX_LATENCY_MS,
+        description="Observation latency, sampling to the controller, in 1 ms cycles; "
+        "None: the model's (realistic 1, ideal 0) [ms].")
+    command_latency_ms: int | None = Field(
+        None, ge=0, le=MAX_COMMAND_LATENCY_MS,
+        description="Command latency, controller to the drives, in 1 ms cycles; None: "
+        "the model's (realistic 1, ideal 0) [ms].")
+    gyro_bias_radps: Vec3 | None = Field(
+        None, description="The IMU's gyro bias per axis, torso frame; None: drawn from the "
+        "part's residual bias (realistic), zero (ideal) [rad/s].")
+    noise_scale: float = Field(
+        1.0, ge=0.0, le=10.0,
+        description="Factor on every noise density of the parts (realistic only) [-].")
+
+    @field_validator("gyro_bias_radps")
+    @classmethod
+    def _small_bias(cls, bias: tuple[float, float, float] | None
+                    ) -> tuple[float, float, float] | None:
+        # Ten times the part's zero-rate offset before calibration: a broken IMU, not a bias.
+        if bias is not None and max(abs(b) for b in bias) > 0.2:
+            raise KeyPathError((), f"components must be within 0.2 rad/s, got {bias}")
+        return bias
+
+    @model_validator(mode="after")
+    def _model_defaults(self) -> Sensors:
+        for key, value in SENSOR_DEFAULTS[self.model].items():
+            if getattr(self, key) is None:
+                setattr(self, key, value)
+        if self.model == "ideal" and self.noise_scale != 1.0:
+            raise KeyPathError(("noise_scale",), "only for model realistic (ideal sensors "
+                                                 "have no noise)")
+        return self
 
 
 # --- operator ----------------------------------------------------------------------
@@ -380,21 +421,45 @@ class TimelineEntry(StrictModel):
         return self
 
 
-class PathFollowing(StrictModel):
-    """Path following from odometry (crawling): EITHER waypoints OR a tunnel's centreline."""
+MAX_PATH_SPEED_MPS = 2.0
+"""Fastest speed along a path [m/s]: the balancing robot's top speed (Figure 12)."""
 
-    waypoints_m: list[Vec2] | None = Field(
+
+class PathFollowing(StrictModel):
+    """A path on the map, followed from the pose estimate by the mode that drives
+    (balancing or crawling; a tunnel's centreline by crawling only): EITHER waypoints,
+    OR a course of segments from `start`, OR a tunnel's centreline."""
+
+    waypoints_m: list[CoordinateVec2] | None = Field(
         None, min_length=2, description="World (x, y) points, in order [m]."
+    )
+    start: PlanarPose | None = Field(
+        None, description="Where the course of `segments` starts, and its heading."
+    )
+    segments: list[TunnelSegment] | None = Field(
+        None, min_length=1, description="The course's pieces in order from `start`, as a "
+        "tunnel's: straight_m, or arc_radius_m and angle_deg."
     )
     follow_tunnel: int | None = Field(
         None, ge=0, description="Index into world.tunnels whose centreline is followed."
     )
-    speed_mps: PositiveFloat = Field(description="Speed along the path [m/s].")
+    speed_mps: PositiveFloat = Field(
+        le=MAX_PATH_SPEED_MPS, description="Speed along the path [m/s].")
 
     @model_validator(mode="after")
     def _one_source(self) -> PathFollowing:
-        if (self.waypoints_m is None) == (self.follow_tunnel is None):
-            raise KeyPathError((), "give exactly one of waypoints_m or follow_tunnel")
+        given = [k for k in ("waypoints_m", "segments", "follow_tunnel")
+                 if getattr(self, k) is not None]
+        if len(given) != 1:
+            raise KeyPathError((), "give exactly one of waypoints_m, segments or follow_tunnel")
+        if (self.start is None) != (self.segments is None):
+            key = "start" if self.start is not None else "segments"
+            raise KeyPathError((key,), "start and segments go together (a course from start)")
+        for k, (a, b) in enumerate(zip(self.waypoints_m or [], (self.waypoints_m or [])[1:],
+                                       strict=False)):
+            if a == b:
+                raise KeyPathError(("waypoints_m", k + 1), f"repeats waypoints_m[{k}]: "
+                                   f"{show_value(list(a))}")
         return self
 
 
@@ -706,4 +771,26 @@ class Scenario(StrictModel):
                 ("operator", "path", "follow_tunnel"),
                 f"no tunnel {path.follow_tunnel} (world.tunnels has {n_tunnels})",
             )
+        if path is not None:
+            self._path_on_the_map(path)
         return self
+
+    def _path_on_the_map(self, path: PathFollowing) -> None:
+        """A course inside the world's bounds, no waypoint inside a box."""
+        if path.segments is not None:
+            points = centreline(path, spacing_m=1.0)
+            far = np.abs(points).max(axis=1)
+            if far.max() > WORLD_SIZE_M:
+                x, y = points[int(far.argmax())]
+                raise KeyPathError(("operator", "path", "segments"),
+                                   f"the course leaves the world: it reaches ({x:.0f}, "
+                                   f"{y:.0f}) m, beyond +-{WORLD_SIZE_M:g} m")
+        for k, (x, y) in enumerate(path.waypoints_m or []):
+            for b, box in enumerate(self.world.boxes):
+                c, s = np.cos(np.radians(box.yaw_deg)), np.sin(np.radians(box.yaw_deg))
+                dx, dy = x - box.pos_m[0], y - box.pos_m[1]
+                if abs(c * dx + s * dy) <= box.size_m[0] / 2 and \
+                        abs(-s * dx + c * dy) <= box.size_m[1] / 2:
+                    raise KeyPathError(("operator", "path", "waypoints_m", k),
+                                       f"unreachable: ({x:g}, {y:g}) m is inside "
+                                       f"world.boxes[{b}]")

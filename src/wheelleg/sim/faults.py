@@ -3,8 +3,8 @@
 A fault acts while t_s <= t < t_s + duration_s on what the robot's drivers report and
 do, never on the controllers (which must cope, or go safe):
 
-- `imu_freeze`: the IMU keeps sending its last reading (a hung attitude filter). The
-  driver cannot tell: attitude, rates and specific force repeat, reported as fresh.
+- `imu_freeze`: the IMU keeps sending its last reading (a hung device). The driver
+  cannot tell: rates and specific force repeat, reported as fresh.
 - `imu_dropout`: the IMU sends nothing. As real drivers do, the last reading is kept
   (not NaN) and its age is known: the observation's `imu_age_s`, 1 ms in the window's
   first cycle, growing by 1 ms a cycle.
@@ -109,7 +109,7 @@ class FaultInjector:
         self._spikes = [0] * len(self.faults)
         self._t = -inf
         self._watch_imu = any(f.kind in IMU_FAULTS for f in self.faults)
-        self._imu: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+        self._imu: tuple[np.ndarray, np.ndarray] | None = None
         self._imu_t = 0.0
         self._imu_held = self._dropout = False
         self._encoders: list[int] = []
@@ -203,7 +203,7 @@ class FaultInjector:
         if self._imu_held:
             if self._imu is None:  # held from the very first reading: that one repeats
                 self._keep_imu(obs)
-            obs.imu_quat, obs.imu_gyro_radps, obs.imu_accel_mps2 = self._imu
+            obs.imu_gyro_radps, obs.imu_accel_mps2 = self._imu
             # A freeze is reported as fresh: the driver cannot tell.
             obs.imu_age_s = obs.time_s - self._imu_t if self._dropout else 0.0
         elif self._watch_imu:
@@ -212,7 +212,7 @@ class FaultInjector:
             obs.q = obs.q + self.q_offset
 
     def _keep_imu(self, obs: Observation) -> None:
-        self._imu = (obs.imu_quat.copy(), obs.imu_gyro_radps.copy(), obs.imu_accel_mps2.copy())
+        self._imu = (obs.imu_gyro_radps.copy(), obs.imu_accel_mps2.copy())
         self._imu_t = obs.time_s
 
     def torques(self, drives: Drives, cmd: Command, q: np.ndarray,

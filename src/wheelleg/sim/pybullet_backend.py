@@ -173,7 +173,7 @@ class PybulletSimulation(Robot):
         self._build_world()
         self._shapes(tree)
         self.drives = Drives(p, scenario.robot.perturbation.torque_limit_scale, self.dt_s)
-        self.sensors = SensorModel(scenario.sensors, self.rng)
+        self.sensors = SensorModel(scenario.sensors, self.rng, self.dt_s)
         self._raw = np.zeros(RAW_SIZE)
         self._imu_offset = np.asarray(dict(tree.bodies[0].sites)[IMU_SITE], dtype=float)
         self._torso_com = np.asarray(tree.bodies[0].inertial.com_m, dtype=float)
@@ -334,7 +334,9 @@ class PybulletSimulation(Robot):
         return self.sensors.observe(self._raw, self.time)
 
     def apply(self, cmd: Command) -> None:
-        """Send a command to the drives; they act on their own (undelayed) encoders."""
+        """Send a command over the bus; the drives act on the one that arrives now, on
+        their own (undelayed) encoders."""
+        cmd = self.sensors.send(cmd)
         self.tau = self.drives.torques(cmd, self.q, self.dq)
         self.bullet.setJointMotorControlArray(self.robot, self.joints, self.pb.TORQUE_CONTROL,
                                               forces=self.tau.tolist())

@@ -1,10 +1,11 @@
 """MuJoCo backend: the robot in its world, stepped at 1 kHz, seen through its sensors.
 
 `Simulation` implements the robot interface (`wheelleg.interface.Robot`) and is the
-only place that touches `mujoco.MjData`. Controllers get an `Observation` (with the
-scenario's sensor noise, bias and latency) and give back a `Command` that the simulated
-motor drivers turn into torques. The scenario's faults (`sim/faults.py`) act on both.
-Ground truth is exposed for evaluation only.
+only place that touches `mujoco.MjData`. Controllers get an `Observation` (the sensors
+of `sim/sensors.py`: their noise, bias, resolution and latency) and give back a
+`Command` that reaches the simulated motor drivers one bus latency later, for them to
+turn into torques. The scenario's faults (`sim/faults.py`) act on both. Ground truth is
+exposed for evaluation only.
 """
 
 from __future__ import annotations
@@ -70,7 +71,8 @@ class Simulation(Robot):
         ] + [RAW_SIZE]
         self._q, self._dq = RAW["q"], RAW["dq"]
         self.sensor_slice = {"imu_quat": RAW["imu_quat"], "q": self._q, "dq": self._dq}
-        """Slices of `MjData.sensordata` (encoders are the drives' own, undelayed)."""
+        """Slices of `MjData.sensordata`: true values, for evaluation and the drives' own
+        encoders (the attitude is MuJoCo's frame quaternion, which no controller sees)."""
         self.contact_slices = {
             g: np.array([adr[n] for n in names], dtype=int)
             for g, names in self.contact_groups.items() if g != KNEE_FORCE
@@ -91,7 +93,7 @@ class Simulation(Robot):
         """Names each unwanted contact as it starts, in `events`."""
         # The pads push the floor down: the ground's vertical force is minus their z.
         self.knee_force_z = np.array([adr[n] + 2 for n in self.contact_groups[KNEE_FORCE]])
-        self.sensors = SensorModel(scenario.sensors, self.rng)
+        self.sensors = SensorModel(scenario.sensors, self.rng, self.dt_s)
         # Joint addresses of the actuated joints (drives read their own encoders).
         jid = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, n) for n in ACTUATED]
         self.qadr = m.jnt_qposadr[jid]
@@ -152,7 +154,10 @@ class Simulation(Robot):
         return obs
 
     def apply(self, cmd: Command) -> None:
-        """Send a command to the drives; they act on their own (undelayed) encoders."""
+        """Send a command over the bus; the drives act on the one that arrives now, on
+        their own encoders (read by the drive itself at its much faster current-loop
+        rate, so neither delayed nor quantized as the bus's readings are)."""
+        cmd = self.sensors.send(cmd)
         sd = self.data.sensordata
         if self.faults is None:
             self.tau = self.drives.torques(cmd, sd[self._q], sd[self._dq])

@@ -15,6 +15,7 @@ import numpy as np
 
 from wheelleg.robot.joints import ACTUATED
 from wheelleg.robot.params import DRIVE_FOLDBACK_START
+from wheelleg.viz.pose_plots import plot_pose
 from wheelleg.viz.style import least_span, legend_beside, save, title
 from wheelleg.viz.tunnel_plots import plot_tunnels
 
@@ -149,10 +150,11 @@ def plot_support_margin(run_time_s: np.ndarray, time_s: np.ndarray, margin_m: np
 
 def plot_run(tel: dict[str, np.ndarray], out: Path, scenario,
              stable_region_m: tuple[float, float] | None = None,
-             rated_nm: dict[str, np.ndarray] | None = None) -> None:
+             rated_nm: dict[str, np.ndarray] | None = None,
+             route_m: np.ndarray | None = None) -> None:
     """Every figure of a run into `out`; `stable_region_m` [m] marks the kneeling stable
     region on the CoM figure, `rated_nm` (per joint and cycle [N m]) gives the drives'
-    figure."""
+    figure, `route_m` (N, 2) [m] is the operator's path on the map."""
     out.mkdir(parents=True, exist_ok=True)
     text = f"{scenario.name}: {scenario.description}"
     plot_velocity_tilt(tel, out / "velocity_tilt.png", text)
@@ -160,5 +162,6 @@ def plot_run(tel: dict[str, np.ndarray], out: Path, scenario,
     plot_joints(tel, out / "joints.png")
     if rated_nm is not None:
         plot_drives(tel, out / "drives.png", rated_nm)
+    plot_pose(tel, out / "pose.png", text, route_m)
     if scenario.world.tunnels:
         plot_tunnels(tel, scenario, out)

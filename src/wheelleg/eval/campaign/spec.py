@@ -195,13 +195,10 @@ perturbation:
   friction_scale: [0.7, 1.3]
   torque_limit_scale: [0.9, 1.0]
 sensors:
-  imu_attitude_noise_rad: [0.0, 0.002]
-  imu_gyro_noise_radps: [0.0, 0.01]
-  imu_gyro_bias_radps: [[-0.002, 0.002], [-0.002, 0.002], [-0.002, 0.002]]
-  imu_accel_noise_mps2: [0.0, 0.05]
-  encoder_noise_rad: [0.0, 0.0005]
-  encoder_velocity_noise_radps: [0.0, 0.01]
-  latency_ms: [0, 3]
+  latency_ms: [0, 15]
+  command_latency_ms: [1, 2]
+  gyro_bias_radps: [[-0.00087, 0.00087], [-0.00087, 0.00087], [-0.00087, 0.00087]]
+  noise_scale: [1.0, 1.5]
 pushes:
   count: [0, 1]
   force_n: [20.0, 50.0]

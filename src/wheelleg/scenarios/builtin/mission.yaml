@@ -6,9 +6,9 @@
 # median, the hand-over to balance), rises to full height and drives away.
 #
 # The crawl's path is given as waypoints: the passage's centreline, run on 3 m past the
-# exit, so that the robot kneels and swings its torso back clear of the ceiling. Its
-# odometry starts where the robot's dead reckoning has it when crawling begins
-# (`control/dead_reckoning.py`).
+# exit, so that the robot kneels and swings its torso back clear of the ceiling. It is
+# followed from the robot's one pose estimate, counted from the start through every
+# mode (`control/pose.py`), and refused while balancing (it enters the passage).
 description: "The round trip: drive 3 m balanced, kneel, crawl a 0.45 m passage with a curve, kneel, stand up, drive away at full height"
 duration_s: 80.0
 world:

@@ -1,0 +1,226 @@
+"""The torso attitude from the IMU's gyro and accelerometer: an explicit complementary
+filter (Mahony, Hamel and Pflimlin, 2008) with the gyro bias estimated online.
+
+The gyro, less its estimated bias, is integrated into the attitude quaternion; the
+accelerometer pulls the estimate's vertical toward the measured one. On a robot that
+accelerates (balancing leans into every speed change), the accelerometer reads gravity
+plus the IMU's own acceleration, so the estimator hands in that acceleration as the
+kinematics give it (wheel odometry and the joint chain, `Estimator`) and the filter
+compares the vertical with what is left. The correction's integral is the gyro bias
+about the two horizontal axes. About the vertical, gravity tells nothing and there is
+no magnetometer: the heading is the integrated gyro and drifts with its bias and noise.
+That bias is learnt, slowly, from the yaw rate the wheels measure while the robot drives
+straight or stands (where they measure it well, with no scrub); through a turn the
+heading is the gyro's alone.
+
+Conventions: the attitude is world-from-torso, (w, x, y, z); the world here is the
+odometry frame, whose heading the caller fixes at the start (`reset`). Plain floats
+throughout: this runs every cycle, on three-vectors.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from math import cos, sqrt
+
+import numpy as np
+
+from wheelleg.robot.params import GRAVITY_MPS2
+
+
+@dataclass(frozen=True)
+class AttitudeConfig:
+    """Tuning of the attitude filter (assumed values, each with its reason)."""
+
+    tilt_gain_radps: float = 1.0
+    """k_P: rate at which the accelerometer pulls the tilt [1/s]. The accelerometer's noise
+    (0.004 rad a sample as a tilt) then averages to 0.1 mrad, and what the kinematics miss
+    of the IMU's acceleration (a few per cent) is filtered over a second."""
+    bias_gain_radps2: float = 0.25
+    """k_I: the correction's integral, the horizontal gyro bias [1/s^2]: with k_P the tilt
+    error settles critically damped, in about 4 s."""
+    realign_rad: float = 0.35
+    """A tilt error this large (20 deg) between the estimate and a reading of gravity
+    alone, held for `realign_s`, re-aligns the tilt to the accelerometer at once: the
+    complementary filter would take seconds to turn that far, and such an error is no
+    sensor noise but an attitude lost (an IMU that froze and came back)."""
+    realign_s: float = 0.05
+    """[s]"""
+    accel_gate_mps2: float = 1.5
+    """The accelerometer is left out of a cycle whose reading, less the kinematic
+    acceleration, is this far from g [m/s^2]: an impact or a slip, not gravity."""
+    heading_bias_time_s: float = 2.0
+    """Time constant of the vertical gyro bias learnt from the wheels' yaw rate [s]: the
+    wheels' rate noise (quantised encoders) then averages to 1e-4 rad/s."""
+    still_bias_time_s: float = 0.5
+    """... and while the wheels stand still [s]: the yaw rate is then zero, exactly, with
+    no scrub to err by (the gyro's own noise averages to 2e-4 rad/s)."""
+    still_rate_radps: float = 0.02
+    """The wheels' yaw rate is trusted for the bias only while the gyro's is below this
+    [rad/s]: driving straight or standing (a turn scrubs the tyres)."""
+    compare_time_s: float = 0.2
+    """Time constant of the low-pass on both yaw rates before they are compared [s]."""
+    bias_step_radps: float = 0.005
+    """Largest difference of the two rates taken for a bias [rad/s]: three times the
+    IMU's residual bias."""
+
+
+class AttitudeFilter:
+    """Torso attitude and gyro bias from the IMU; `update` once per reading."""
+
+    def __init__(self, config: AttitudeConfig | None = None) -> None:
+        self.config = config or AttitudeConfig()
+        self.q = (1.0, 0.0, 0.0, 0.0)
+        """Attitude, world-from-torso (w, x, y, z)."""
+        self.bias = [0.0, 0.0, 0.0]
+        """Estimated gyro bias, torso frame [rad/s]."""
+        self.rate = (0.0, 0.0, 0.0)
+        """The last gyro reading less the bias, torso frame [rad/s]."""
+        self._vertical = self._wheel = 0.0
+        self._lost_s = 0.0
+        self._realign_cos = cos(self.config.realign_rad)
+        self._known_s = 0.0
+
+    # -- the attitude as a caller reads it --------------------------------------------
+
+    @property
+    def quat(self) -> np.ndarray:
+        """Attitude (w, x, y, z), world-from-torso."""
+        return np.array(self.q)
+
+    def up(self) -> tuple[float, float, float]:
+        """The world vertical in the torso frame: R^T z, the third row of R."""
+        w, x, y, z = self.q
+        return (2.0 * (x * z - w * y), 2.0 * (y * z + w * x), 1.0 - 2.0 * (x * x + y * y))
+
+    def matrix(self) -> tuple[tuple[float, float, float], ...]:
+        """The rotation matrix R (world-from-torso) of the attitude, by rows."""
+        w, x, y, z = self.q
+        return ((1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)),
+                (2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)),
+                (2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)))
+
+    def to_body(self, v: tuple[float, float, float]) -> tuple[float, float, float]:
+        """A world vector in the torso frame, R^T v."""
+        (a, b, c), (d, e, f), (g, h, i) = self.matrix()
+        vx, vy, vz = v
+        return (a * vx + d * vy + g * vz, b * vx + e * vy + h * vz, c * vx + f * vy + i * vz)
+
+    def to_world(self, v: tuple[float, float, float]) -> tuple[float, float, float]:
+        """A torso-frame vector in the world, R v."""
+        (a, b, c), (d, e, f), (g, h, i) = self.matrix()
+        vx, vy, vz = v
+        return (a * vx + b * vy + c * vz, d * vx + e * vy + f * vz, g * vx + h * vy + i * vz)
+
+    def vertical_rate(self) -> float:
+        """Rate about the world vertical [rad/s] of the bias-corrected gyro."""
+        ux, uy, uz = self.up()
+        gx, gy, gz = self.rate
+        return ux * gx + uy * gy + uz * gz
+
+    # -- the filter --------------------------------------------------------------------
+
+    def at_rest(self, accel_mps2: np.ndarray) -> bool:
+        """The reading [m/s^2] is gravity's reaction alone, as far as its size tells."""
+        return abs(float(np.linalg.norm(accel_mps2)) - GRAVITY_MPS2) < self.config.accel_gate_mps2
+
+    def reset(self, up: np.ndarray) -> None:
+        """Start with the world vertical at `up` in the torso frame (an accelerometer
+        reading at rest, or the pose's nominal vertical), no heading (turn it with
+        `rotate_heading`)."""
+        fx, fy, fz = _unit(up.tolist())
+        # The rotation taking the measured up (torso frame) to the world's z.
+        w, x, y = 1.0 + fz, fy, -fx
+        n = sqrt(w * w + x * x + y * y)
+        self.q = (w / n, x / n, y / n, 0.0) if n > 1e-9 else (0.0, 1.0, 0.0, 0.0)
+
+    def _realign(self, up: tuple[float, float, float]) -> None:
+        """Turn the attitude by the least rotation that puts its vertical at `up` (torso
+        frame, unit): the tilt re-aligned, the heading kept."""
+        ux, uy, uz = self.up()
+        fx, fy, fz = up
+        # The rotation taking up (now) to the measured up, in the torso frame: q_b.
+        w, x, y, z = (1.0 + ux * fx + uy * fy + uz * fz, uy * fz - uz * fy,
+                      uz * fx - ux * fz, ux * fy - uy * fx)
+        n = sqrt(w * w + x * x + y * y + z * z)
+        if n < 1e-9:
+            return
+        w, x, y, z = w / n, x / n, y / n, z / n
+        # The world-from-torso attitude composed with q_b^-1: the measured up maps to z.
+        a, b, c, d = self.q
+        self.q = (a * w + b * x + c * y + d * z, -a * x + b * w - c * z + d * y,
+                  -a * y + b * z + c * w - d * x, -a * z - b * y + c * x + d * w)
+        self._lost_s = 0.0
+
+    def rotate_heading(self, angle_rad: float) -> None:
+        """Turn the attitude about the world vertical by `angle_rad` [rad]."""
+        c, s = np.cos(0.5 * angle_rad), np.sin(0.5 * angle_rad)
+        w, x, y, z = self.q
+        self.q = (c * w - s * z, c * x - s * y, c * y + s * x, c * z + s * w)
+
+    def update(self, dt_s: float, gyro_radps: np.ndarray, accel_mps2: np.ndarray,
+               accel_world_mps2: tuple[float, float, float] = (0.0, 0.0, 0.0),
+               wheel_yaw_rate_radps: float | None = None, still: bool = False) -> None:
+        """Integrate one reading over `dt_s` [s]: gyro [rad/s] and accelerometer [m/s^2]
+        in the torso frame, the IMU's own acceleration in the world by the kinematics
+        [m/s^2], and the yaw rate the wheels measure [rad/s] (None: not known), and
+        whether they stand still."""
+        c = self.config
+        bx, by, bz = self.bias
+        gx, gy, gz = gyro_radps.tolist()
+        gx, gy, gz = gx - bx, gy - by, gz - bz
+        self.rate = (gx, gy, gz)
+        ux, uy, uz = self.up()
+        # Accelerometer: the specific force less the kinematic acceleration is gravity's
+        # reaction, straight up; e = measured x estimated vertical pulls them together.
+        ax, ay, az = accel_mps2.tolist()
+        kx, ky, kz = self.to_body(accel_world_mps2)
+        fx, fy, fz = ax - kx, ay - ky, az - kz
+        norm = sqrt(fx * fx + fy * fy + fz * fz)
+        ex = ey = ez = 0.0
+        if abs(norm - GRAVITY_MPS2) < c.accel_gate_mps2:
+            fx, fy, fz = fx / norm, fy / norm, fz / norm
+            if fx * ux + fy * uy + fz * uz < self._realign_cos:
+                self._lost_s += dt_s
+                if self._lost_s >= c.realign_s:
+                    self._realign((fx, fy, fz))
+                    ux, uy, uz = self.up()
+            else:
+                self._lost_s = 0.0
+            ex, ey, ez = fy * uz - fz * uy, fz * ux - fx * uz, fx * uy - fy * ux
+            ki = c.bias_gain_radps2 * dt_s
+            bx, by, bz = bx - ki * ex, by - ki * ey, bz - ki * ez
+            kp = c.tilt_gain_radps
+            ex, ey, ez = kp * ex, kp * ey, kp * ez
+        # Both yaw rates low-passed alike before they are compared: the wheels' is noisy
+        # (quantised encoders, the legs' scissoring). Compared only once the wheels' has
+        # been known for a few time constants of the low-pass; gated on the gyro's rate
+        # (gating on a noisy reading biases what it lets by); a difference larger than any
+        # bias is a slip or a transient (a turn's start, the tyres' scrub): left out.
+        a = dt_s / c.compare_time_s
+        self._vertical += a * (ux * gx + uy * gy + uz * gz - self._vertical)
+        if wheel_yaw_rate_radps is None:
+            self._wheel, self._known_s = self._vertical, 0.0
+        else:
+            self._wheel += a * (wheel_yaw_rate_radps - self._wheel)
+            self._known_s += dt_s
+            d = self._vertical - self._wheel
+            if self._known_s > 3.0 * c.compare_time_s and \
+                    abs(self._vertical) < c.still_rate_radps and abs(d) < c.bias_step_radps:
+                k = d * dt_s / (c.still_bias_time_s if still else c.heading_bias_time_s)
+                bx, by, bz = bx + k * ux, by + k * uy, bz + k * uz
+        self.bias = [bx, by, bz]
+        wx, wy, wz = gx + ex, gy + ey, gz + ez
+        # q <- q (x) exp(omega dt / 2), to first order, renormalised.
+        h = 0.5 * dt_s
+        w, x, y, z = self.q
+        w, x, y, z = (w - h * (x * wx + y * wy + z * wz), x + h * (w * wx + y * wz - z * wy),
+                      y + h * (w * wy + z * wx - x * wz), z + h * (w * wz + x * wy - y * wx))
+        n = sqrt(w * w + x * x + y * y + z * z)
+        self.q = (w / n, x / n, y / n, z / n)
+
+
+def _unit(v: list[float]) -> tuple[float, float, float]:
+    x, y, z = v
+    n = sqrt(x * x + y * y + z * z)
+    return (x / n, y / n, z / n) if n > 0.0 else (0.0, 0.0, 1.0)
