@@ -333,10 +333,11 @@ def test_kneel_rides_out_a_push_during_its_fall(tmp_path: Path) -> None:
 
 
 def test_a_push_that_stalls_the_kneeling_fall_over_the_axle_still_lands(tmp_path: Path) -> None:
-    # 13.5 N s instead of 10 (14 tips the robot backward): the CoM comes back over the
-    # axle and hovers there before the fall goes on.
+    # 13 N s instead of 10: the CoM comes back over the axle and hovers there before the
+    # fall goes on. The edge is near: on the real parts 13.5 N s tips the robot backward
+    # (it took 14 on ideal sensors), 13 N s lands it 1.6 s after the fall began.
     s = load_scenario("push_during_kneel")
-    push = s.disturbances.pushes[0].model_copy(update={"force_n": (-135.0, 0.0, 0.0)})
+    push = s.disturbances.pushes[0].model_copy(update={"force_n": (-130.0, 0.0, 0.0)})
     s = s.model_copy(update={"disturbances": s.disturbances.model_copy(
         update={"pushes": [push]})})
     result = run_scenario(s, tmp_path, plots=False)

@@ -19,9 +19,11 @@ from wheelleg.eval.replay import REPORT_FILE
 from wheelleg.eval.runner import run_scenario
 from wheelleg.eval.telemetry import read_telemetry
 from wheelleg.scenarios.schema import Scenario
+from wheelleg.sim.sensors import ENCODER_17BIT
 
-# Balancing on the real parts, their readings 2 ms late: driving off, a push, a height change and a turn,
-# so that every part of the balance controller and the estimator acts on the commands.
+# Balancing on the real parts, their readings and commands 2 ms late: driving off, a
+# push, a height change and a turn, so that every part of the balance controller and the
+# estimator acts on the commands.
 SCENARIO = {
     "description": "replay test: noisy balance with a push", "duration_s": 2.5, "seed": 3,
     "robot": {"initial": {"mode": "balance", "pose": "stand"}},
@@ -43,13 +45,18 @@ def recorded(tmp_path_factory) -> Path:
 
 
 def test_the_telemetry_records_what_the_controller_saw_and_sent(recorded):
-    """The recorded observation is the delivered one (noisy: it differs from the true
-    joint angles by the encoder noise), and the recorded torque command is what the
-    drives turned into the applied torque when no limit was hit."""
+    """The recorded observation is the delivered one (it differs from the true joint
+    angles by the 17-bit encoder's rounding to its counts, 2 ms late), and the recorded
+    torque command is what the drives turned into the applied torque when no limit was
+    hit."""
     tel = read_telemetry(recorded / "telemetry.parquet")
     assert set(OBSERVATION_COLUMNS + COMMAND_COLUMNS) <= set(tel)
+    assert not any(c.startswith("obs_imu_quat") for c in tel)  # the IMU has no attitude
+    lsb = ENCODER_17BIT.resolution_rad
     noise = tel["obs_q_left_knee"] - np.roll(tel["q_left_knee"], 2)  # 2 ms of latency
-    assert 1e-4 < np.std(noise[10:]) < 4e-4
+    assert np.abs(noise[10:]).max() <= 0.5 * lsb * (1 + 1e-9)
+    assert 0.2 * lsb < np.std(noise[10:]) < 0.4 * lsb  # uniform rounding: lsb / sqrt(12)
+    np.testing.assert_array_equal(tel["obs_latency_s"], 0.002)
     # The hub motors balance in torque: tau = tau_ff (kp = kd = 0) below the 40 N m limit.
     free = (np.abs(tel["cmd_tau_ff_left_wheel"]) < 30.0) & (tel["cmd_kd_left_wheel"] == 0.0)
     assert free.mean() > 0.9

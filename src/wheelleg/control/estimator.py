@@ -263,7 +263,13 @@ class Estimator:
         if first:
             self.pose.v_mps = x[6]
         else:
-            self.pose.update(self.dt, heading, phi, spin, wheel_dir, yaw_rate)
+            # For the slip watch: the IMU's acceleration along the heading (the specific
+            # force in the world; gravity is vertical) and its position ahead of the axle.
+            fx, fy, _ = att.to_world(tuple(obs.imu_accel_mps2.tolist()))
+            a_fwd = heading[0] * fx + heading[1] * fy if obs.imu_age_s == 0.0 else None
+            imu = dyn.to_wheel_frame(att.to_world(self._imu_offset))
+            self.pose.update(self.dt, heading, phi, spin, wheel_dir, yaw_rate, a_fwd,
+                             float(imu[0]))
         x[12], x[13], x[14] = self.pose.x_m, self.pose.y_m, self.pose.heading_rad
         w, qx, qy, qz = att.q
         x[15] = atan2(2.0 * (w * qx + qy * qz), 1.0 - 2.0 * (qx * qx + qy * qy))

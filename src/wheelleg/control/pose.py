@@ -21,7 +21,14 @@ the robot feels, never resetting when the mode changes.
   it (the torso's 0.45 m forward in kneel-to-crawl) is the kinematics from the axle:
   any point of the robot is placed on the map through Sigma_w (`point`).
 
-Slip and scrub end up in the estimate, uncorrected; nothing here reads ground truth.
+- Slip: a wheel that spins on the ground (the stand-up's catch, some 60 ms after the
+  knees leave it, drives the barely loaded wheels at up to 15 rad/s while the axle
+  stays within 2 cm: 9 cm of rolling counted that the robot did not go) is told by the
+  IMU (`SlipWatch`): the axle's speed from the accelerometer, less the IMU's motion
+  about the axle, drifts only slowly from the wheels' when they grip. While they slip,
+  that inertial speed moves the axle instead of the wheels.
+
+Scrub when turning ends up in the estimate, uncorrected; nothing here reads ground truth.
 """
 
 from __future__ import annotations
@@ -52,12 +59,73 @@ HEADING_TIME_S = 0.5
 long against the legs' 20 Hz scissoring, short against anything the operator steers."""
 
 
+@dataclass(frozen=True)
+class SlipConfig:
+    """When the wheels' rolling is taken for slip (`SlipWatch`)."""
+
+    gate_mps: float = 0.1
+    """The wheels slip while their speed differs from the inertial one by more than this,
+    beyond the slow drift [m/s] (twenty times the speed one encoder count a cycle
+    reads, 5 mm/s, and some five times the IMU's lever arm's share of the joints'
+    encoder noise)."""
+    release_mps: float = 0.05
+    """They grip again once the difference is back within this [m/s]."""
+    noise_time_s: float = 0.01
+    """Time constant of the low-pass on the difference before it is gated [s]: the
+    encoders' one-count steps averaged out, a slip seen within 20 ms."""
+    drift_time_s: float = 0.5
+    """Time constant over which the gripping difference is followed [s]: the inertial
+    speed drifts with the accelerometer's offset and the attitude's error (some
+    0.05 m/s^2: 0.05 m/s a second), which this follows with 2.5 cm/s of lag."""
+
+
+class SlipWatch:
+    """Tells the drive wheels' slip from the IMU, along Sigma_w's heading: the axle's
+    inertial speed (the accelerometer's forward acceleration integrated, less the rate
+    of the IMU's forward position about the axle) against the wheels' rolling speed."""
+
+    def __init__(self, config: SlipConfig | None = None) -> None:
+        self.config = config or SlipConfig()
+        self.slipping = False
+        """The wheels' rolling is not the axle's motion now."""
+        self._v_imu = 0.0
+        self._p_imu: float | None = None
+        self._diff = self._drift = 0.0
+
+    def update(self, dt_s: float, v_wheels_mps: float, a_fwd_mps2: float | None,
+               p_imu_fwd_m: float) -> float:
+        """One cycle: the wheels' rolling speed [m/s], the IMU's acceleration along the
+        heading (gravity removed) [m/s^2] and its forward position from the axle [m];
+        returns the axle's speed [m/s] to count: the wheels' while they grip. Without an
+        acceleration (a stale IMU reading) the wheels are taken as they are."""
+        c = self.config
+        rel = 0.0 if self._p_imu is None else (p_imu_fwd_m - self._p_imu) / dt_s
+        self._p_imu = p_imu_fwd_m
+        if a_fwd_mps2 is None:
+            self.slipping = False
+            self._v_imu = v_wheels_mps - self._drift + rel
+            return v_wheels_mps
+        self._v_imu += a_fwd_mps2 * dt_s
+        inertial = self._v_imu - rel
+        if self._diff == 0.0 and self._drift == 0.0:  # the first cycle
+            self._diff = self._drift = v_wheels_mps - inertial
+        self._diff += dt_s / c.noise_time_s * (v_wheels_mps - inertial - self._diff)
+        off = abs(self._diff - self._drift)
+        self.slipping = off > (c.release_mps if self.slipping else c.gate_mps)
+        if self.slipping:
+            return inertial + self._drift
+        self._drift += dt_s / c.drift_time_s * (self._diff - self._drift)
+        return v_wheels_mps
+
+
 class PoseEstimator:
     """Sigma_w's pose in the map frame, from the wheels' rolling and the heading."""
 
-    def __init__(self, wheel_radius_m: float, start: Pose2D) -> None:
+    def __init__(self, wheel_radius_m: float, start: Pose2D,
+                 slip: SlipConfig | None = None) -> None:
         """`start`: the robot's torso origin and heading on the map at t = 0."""
         self.R = wheel_radius_m
+        self.slip = SlipWatch(slip)
         self.start = start
         self.x_m = start.x_m
         """Axle midpoint, map x [m]."""
@@ -87,10 +155,11 @@ class PoseEstimator:
 
     def update(self, dt_s: float, heading_xy: tuple[float, float], phi_rad: tuple[float, float],
                spin_radps: tuple[float, float], wheel_dir: tuple[float, float],
-               yaw_rate_radps: float) -> None:
+               yaw_rate_radps: float, a_fwd_mps2: float | None, p_imu_fwd_m: float) -> None:
         """One cycle: Sigma_w's heading as (cos, sin), the wheels' absolute angles [rad]
         and spins [rad/s], their mean rolling direction in Sigma_w as a unit vector,
-        and the torso's yaw rate about the vertical [rad/s]."""
+        the torso's yaw rate about the vertical [rad/s], the IMU's acceleration along
+        the heading [m/s^2] and its forward position from the axle [m] (`SlipWatch`)."""
         c, s = heading_xy
         self.heading_rad += yaw_rate_radps * dt_s + dt_s / HEADING_TIME_S * wrap(
             atan2(s, c) - self.heading_rad)
@@ -98,6 +167,7 @@ class PoseEstimator:
         (l0, r0), (l1, r1) = self._phi, phi_rad
         self._phi = phi_rad
         rolled = 0.5 * self.R * (wrap(l1 - l0) + wrap(r1 - r0))
+        rolled = self.slip.update(dt_s, rolled / dt_s, a_fwd_mps2, p_imu_fwd_m) * dt_s
         dx, dy = wheel_dir
         self.x_m += rolled * (c * dx - s * dy)
         self.y_m += rolled * (s * dx + c * dy)
