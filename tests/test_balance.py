@@ -160,10 +160,11 @@ def test_height_metrics_judge_the_motion_not_the_settling_or_a_push():
 
 def test_stands_at_the_true_height_that_its_model_misjudges(tmp_path):
     """Links 1 % short and the torso CoM 1 cm low: at the stance its model has for
-    0.72 m the robot stands 12.6 mm lower. Asked for 0.72 m, it sways, learns the error
-    from its ankle force sensors and stands at 0.72 m by ground truth."""
+    0.72 m the robot stands 12.6 mm lower. Asked for 0.72 m, it sways (once the
+    estimator's 2 s calibration is over), learns the error from its ankle force sensors
+    and stands at 0.72 m by ground truth."""
     perturbation = {"link_length_scale": 0.99, "com_offset_m": [0.0, 0.0, -0.01]}
-    metrics, tel, _ = run(tmp_path, 9.0, operator={"timeline": [{"t_s": 0.0,
+    metrics, tel, _ = run(tmp_path, 11.0, operator={"timeline": [{"t_s": 0.0,
                                                                  "com_height_m": 0.72}]},
                           robot={"initial": {"mode": "balance", "pose": "stand",
                                              "com_height_m": 0.72},
@@ -173,28 +174,33 @@ def test_stands_at_the_true_height_that_its_model_misjudges(tmp_path):
     # The stance it holds is the model's for some 0.73 m; the sway has stopped.
     assert tel["est_com_z_m"][-500:].mean() > 0.728
     assert np.abs(tel["com_x_m"]).max() < 5e-3
-    assert np.abs(tel["theta_dot_radps"][-500:]).max() < 0.01
+    # The sway (3 mrad at 3.5 Hz: 0.047 rad/s RMS of tilt rate) has stopped; what is
+    # left is the real parts' jitter (peaks of 0.014 rad/s).
+    assert np.sqrt(np.mean(tel["theta_dot_radps"][-500:] ** 2)) < 0.01
 
 
 def test_the_identifier_learns_the_height_error_from_newtons_law():
     """The identifier on the simulated robot, swaying: its estimate of the true minus
     the model's CoM height, with 1 cm of torso CoM offset (6.3 mm of body CoM) and with
-    none; without a sway it learns nothing and says zero."""
+    none; without a sway it learns nothing and says zero. It reads the attitude
+    estimate, not the simulator's exact quaternion it read before issue 14, and errs
+    more: after 9 s, -8.5 mm on the real parts, -7.7 mm on ideal sensors, against the
+    true -6.3 mm (within 1.5 mm on the exact quaternion)."""
     from wheelleg.eval.runner import prepare
 
     def learned(dz: float, height_command: bool) -> tuple[float, float]:
         timeline = [{"t_s": 0.0, "com_height_m": 0.72}] if height_command else []
         sc = Scenario.model_validate({
-            "description": "t", "duration_s": 6.0, "operator": {"timeline": timeline},
+            "description": "t", "duration_s": 9.0, "operator": {"timeline": timeline},
             "robot": {"initial": {"mode": "balance", "pose": "stand", "com_height_m": 0.72},
                       "perturbation": {"com_offset_m": [0.0, 0.0, dz]}}})
         loop = prepare(sc)
-        loop.run(6000)
+        loop.run(9000)
         identifier = loop.controller.controller(Mode.BALANCE).com_height
         return identifier.offset_m, identifier.learned_s
 
     torso_share = DEFAULT.masses.torso_kg / DEFAULT.masses.body_kg
     offset, learned_s = learned(-0.01, True)
-    assert offset == pytest.approx(-0.01 * torso_share, abs=1.5e-3) and learned_s > 2.0
+    assert offset == pytest.approx(-0.01 * torso_share, abs=2.5e-3) and learned_s > 2.0
     offset, learned_s = learned(0.0, False)
     assert offset == 0.0 and learned_s == 0.0

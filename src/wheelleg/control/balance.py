@@ -18,7 +18,8 @@ and yaw rate are refused, with a logged reason, until its end.
 The CoM height reference is the true height: the stance is chosen for the reference
 less the identified model error e_z (`control/com_height.py`). The identifier learns
 from a small sway of the body that the reference adds (`sway_pitch_rad` at the
-identifier's frequency) once the operator has asked for a height, while the robot is
+identifier's frequency) once the operator has asked for a height and the estimator has
+calibrated (`Estimator.calibrated`: not on an attitude still settling), while the robot is
 asked to stand still, for `identify_s` after each stance change, and as long as `sway`
 is on (the kneeling controller turns it off). The gain schedule and the estimator stay
 on the model.
@@ -369,7 +370,9 @@ class BalanceController:
             c.height_rate_mps * dt)
         still = v_cmd == 0.0 and yaw_cmd == 0.0
         asked = self._h_asked is not None  # an operator's height is one to hold truly
-        learn = self.sway and asked and still and self.com_height.learned_s < c.identify_s
+        # Not on an attitude still settling: the estimator's calibration comes first.
+        learn = (self.sway and asked and still and self.estimator.calibrated
+                 and self.com_height.learned_s < c.identify_s)
         target = c.sway_pitch_rad if learn else 0.0
         self._sway_amplitude = _toward(self._sway_amplitude, target,
                                        c.sway_pitch_rad * dt / c.sway_fade_s)

@@ -3,7 +3,7 @@
 # and (21)), which puts the top of the torso (0.16 m thick) at 0.39 m: the robot passes
 # with under a millimetre to spare, and touches a 0.385 m ceiling
 # (benchmarks/sweep_crawl.py). It starts at 0.40 m, 1.1 m short of the entrance, and
-# lowers its torso while it drives in, following the centreline on its odometry.
+# lowers its torso while it drives in, following the centreline on its pose estimate.
 description: "crawl through the lowest passage the robot passes: 0.39 m clearance, torso at its minimum 0.31 m"
 duration_s: 22.0
 world:

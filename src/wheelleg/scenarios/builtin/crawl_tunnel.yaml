@@ -2,7 +2,7 @@
 # with a large-radius turn. The paper's channel is "30 cm x 80 cm x 60 cm"; here it is
 # 0.60 m high and 0.80 m wide: 2 m straight, a 90 deg left curve of 2.5 m radius on the
 # centreline, 1 m straight. The operator gives the tunnel's centreline as the path;
-# the robot follows it on its own odometry at 0.35 m/s.
+# the robot follows it on its own pose estimate at 0.35 m/s.
 #
 # The curve is tighter than hip roll turns the robot (about 3.0 m with the torso high,
 # (17)-(20)), so the line followed is the smoothest one the walls leave room for, and

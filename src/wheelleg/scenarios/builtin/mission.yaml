@@ -1,7 +1,7 @@
 # The mission: the paper's whole mode cycle as one run, there and back to balancing.
 # The robot drives 3 m balanced on two wheels, kneels down (Section 4.1), changes to
 # crawling by the motion library (4.2.2), crawls through a 0.45 m high passage with a
-# 30 deg left curve of 2.5 m radius on its own odometry, kneels again, stands back up
+# 30 deg left curve of 2.5 m radius on its own pose estimate, kneels again, stands back up
 # (4.2: the lean until the knees leave the ground, the QP (30)-(31) to the mechanical
 # median, the hand-over to balance), rises to full height and drives away.
 #

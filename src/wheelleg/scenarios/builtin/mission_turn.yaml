@@ -37,7 +37,8 @@ expectations:
   - {metric: passed, equals: true}
   - {metric: tunnel_contacts, max: 0}
   - {metric: impact_vz_mps, min: -0.5, max: 0.5}
-  - {metric: kneel_region_margin_m, min: 0.02}
-  - {metric: support_margin_min_m, min: 0.02}
+  - {metric: kneel_margin_rear_m, min: 0.02}
+  - {metric: kneel_margin_front_m, min: 0.02}
+  - {metric: static_support_margin_min_m, min: 0.02}
   - {metric: pose_error_final_pct, max: 1.0}
   - {metric: heading_error_final_deg, max: 2.0}
