@@ -19,7 +19,7 @@ The CoM height reference is the true height: the stance is chosen for the refere
 less the identified model error e_z (`control/com_height.py`). The identifier learns
 from a small sway of the body that the reference adds (`sway_pitch_rad` at the
 identifier's frequency) once the operator has asked for a height and the estimator has
-calibrated (`Estimator.calibrated`: not on an attitude still settling), while the robot is
+calibrated (not on an attitude still settling), while the robot is
 asked to stand still, for `identify_s` after each stance change, and as long as `sway`
 is on (the kneeling controller turns it off). The gain schedule and the estimator stay
 on the model.

@@ -80,7 +80,8 @@ class EstimatorConfig:
     says whether it stands."""
     calibration_s: float = 2.0
     """Standing still this long after the start calibrates the gyro's vertical bias [s]
-    (four time constants of `AttitudeConfig.still_bias_time_s`), as a robot does at
+    (four time constants of
+    `wheelleg.control.attitude.AttitudeConfig.still_bias_time_s`), as a robot does at
     power-on before it is sent off."""
     command_latency_s: float = 0.0
     """From a command sent to the drives acting on it [s] (the bus's, declared by the
