@@ -56,10 +56,13 @@ def path_metrics(tel: dict[str, np.ndarray], scenario: Scenario,
     """`path_lateral_rms_m` and `path_lateral_max_m`: distance of the point each mode
     steers along the scenario's path (`crawl_path`; balancing: the axle midpoint;
     crawling: the wrist wheels' midpoint), in truth, over the rows where it drives
-    along it; None if it never did."""
-    points_m = crawl_path(scenario).points_m
+    along it (balancing only where the path is followed balancing, not refused, as
+    through a low tunnel); None if it never did."""
+    path = crawl_path(scenario)
+    points_m = path.points_m
     crawl = tel["mode"] == Mode.CRAWL.value
-    driving = (crawl | (tel["mode"] == Mode.BALANCE.value)) & (np.abs(tel["v_mps"]) > MOVING_MPS)
+    steered = crawl | ((tel["mode"] == Mode.BALANCE.value) & (path.balance_refusal is None))
+    driving = steered & (np.abs(tel["v_mps"]) > MOVING_MPS)
     driving[np.arange(len(driving)) % EVERY != 0] = False
     if not driving.any():
         return {"path_lateral_rms_m": None, "path_lateral_max_m": None}
