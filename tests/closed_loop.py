@@ -86,7 +86,8 @@ def one_controller_loop(tmp_path: Path, scenario: dict, q0: np.ndarray, pitch0: 
                                         **scenario})
     sim = Simulation(scenario)
     sim.place(q0, pitch0)
-    estimator = Estimator(Dynamics(), EstimatorConfig(command_latency_s=sim.command_latency_s),
+    latency_s = scenario.sensors.command_latency_ms * 1e-3
+    estimator = Estimator(Dynamics(), EstimatorConfig(command_latency_s=latency_s),
                           start_pitch_rad=pitch0)
     ctl = make(estimator)
     writer = TelemetryWriter(tmp_path / "telemetry.parquet", sim.truth())

@@ -26,16 +26,18 @@ CRAWL_PITCH = pi / 2
 
 
 def observation(t: float, q: np.ndarray, pitch: float, heading: float = 0.0,
-                rates: tuple[float, float] = (0.0, 0.0), dq: np.ndarray | None = None
-                ) -> Observation:
+                rates: tuple[float, float] = (0.0, 0.0), dq: np.ndarray | None = None,
+                accel: tuple[float, float, float] = (0.0, 0.0, 0.0)) -> Observation:
     """What a robot with its torso pitched `pitch` and heading `heading` [rad] reads:
-    the accelerometer gravity's reaction, the gyro the body rates of a pitch rate and a
-    yaw rate `rates` [rad/s]."""
+    the accelerometer the specific force of the IMU's acceleration `accel` in the world
+    [m/s^2] and gravity's reaction, the gyro the body rates of a pitch rate and a yaw
+    rate `rates` [rad/s]."""
     R = Rotation.from_euler("ZY", [heading, pitch])
     pitch_rate, yaw_rate = rates
     gyro = R.inv().apply([0.0, 0.0, yaw_rate]) + np.array([0.0, pitch_rate, 0.0])
+    ax, ay, az = accel
     return Observation(time_s=t, imu_gyro_radps=gyro,
-                       imu_accel_mps2=R.inv().apply([0.0, 0.0, GRAVITY_MPS2]),
+                       imu_accel_mps2=R.inv().apply([ax, ay, az + GRAVITY_MPS2]),
                        q=np.asarray(q, dtype=float),
                        dq=np.zeros(14) if dq is None else dq,
                        ankle_force_n=np.zeros((2, 3)), ankle_torque_nm=np.zeros((2, 3)))
@@ -93,10 +95,22 @@ def test_through_kneel_to_crawl_the_axle_stays_and_the_body_moves_over_it():
     est = Estimator(Dynamics(), start=Pose2D(0.0, 0.0, 0.0),
                     start_pitch_rad=plan.sample(0.0)[4])
     n = round(plan.duration_s / DT)
+    # The IMU's path over the held axle, from the kinematics, and so what its
+    # accelerometer reads (the estimator's slip watch compares the two).
+    dyn = Dynamics()
+    imu = np.empty((n + 1, 2))
+    for k in range(n + 1):
+        _, q, _, _, pitch = plan.sample(k * DT)
+        dyn.update(np.array([cos(pitch / 2), 0.0, sin(pitch / 2), 0.0]), q)
+        p = dyn.to_wheel_frame(Rotation.from_euler("Y", pitch).apply(est._imu_offset))
+        imu[k] = p[0], p[2]
+    imu_accel = np.gradient(np.gradient(imu, DT, axis=0), DT, axis=0)
     pitch_prev = plan.sample(0.0)[4]
     for k in range(n + 1):
         _, q, dq, _, pitch = plan.sample(k * DT)
-        est.update(observation(k * DT, q, pitch, rates=((pitch - pitch_prev) / DT, 0.0), dq=dq))
+        ax, az = imu_accel[k]
+        est.update(observation(k * DT, q, pitch, rates=((pitch - pitch_prev) / DT, 0.0),
+                               dq=dq, accel=(ax, 0.0, az)))
         if k == 0:
             axle0, torso0 = est.pose.point((0.0, 0.0)), torso_on_map(est)
         pitch_prev = pitch

@@ -47,8 +47,8 @@ def recorded(tmp_path_factory) -> Path:
 def test_the_telemetry_records_what_the_controller_saw_and_sent(recorded):
     """The recorded observation is the delivered one (it differs from the true joint
     angles by the 17-bit encoder's rounding to its counts, 2 ms late), and the recorded
-    torque command is what the drives turned into the applied torque when no limit was
-    hit."""
+    torque command is what the drives turned into the applied torque, 2 ms later, when no
+    limit was hit."""
     tel = read_telemetry(recorded / "telemetry.parquet")
     assert set(OBSERVATION_COLUMNS + COMMAND_COLUMNS) <= set(tel)
     assert not any(c.startswith("obs_imu_quat") for c in tel)  # the IMU has no attitude
@@ -57,10 +57,12 @@ def test_the_telemetry_records_what_the_controller_saw_and_sent(recorded):
     assert np.abs(noise[10:]).max() <= 0.5 * lsb * (1 + 1e-9)
     assert 0.2 * lsb < np.std(noise[10:]) < 0.4 * lsb  # uniform rounding: lsb / sqrt(12)
     np.testing.assert_array_equal(tel["obs_latency_s"], 0.002)
-    # The hub motors balance in torque: tau = tau_ff (kp = kd = 0) below the 40 N m limit.
-    free = (np.abs(tel["cmd_tau_ff_left_wheel"]) < 30.0) & (tel["cmd_kd_left_wheel"] == 0.0)
+    # The hub motors balance in torque: tau = tau_ff (kp = kd = 0) below the 40 N m limit,
+    # applied by the drives 2 ms (two cycles) after it was sent.
+    sent, applied = tel["cmd_tau_ff_left_wheel"][:-2], tel["tau_left_wheel"][2:]
+    free = (np.abs(sent) < 30.0) & (tel["cmd_kd_left_wheel"][:-2] == 0.0)
     assert free.mean() > 0.9
-    np.testing.assert_array_equal(tel["tau_left_wheel"][free], tel["cmd_tau_ff_left_wheel"][free])
+    np.testing.assert_array_equal(applied[free], sent[free])
 
 
 def test_replay_of_an_unchanged_run_gives_the_recorded_commands_bit_for_bit(recorded, capsys):
