@@ -3,6 +3,7 @@ protection."""
 
 from __future__ import annotations
 
+import numba
 import numpy as np
 
 from wheelleg.control.events import Event, EventSink
@@ -38,7 +39,6 @@ class Drives:
         self.elbows = np.array([INDEX[f"{s}_elbow"] for s in params.sides])
         self.elbow_curve = params.elbow_curve
         self.torque_scale = torque_scale
-        self._k = dt_s / np.array([j.thermal_tau_s for j in joints])
         self.saturated = np.zeros(len(joints), dtype=bool)
         """Drives at their torque limit in the last cycle."""
         self.heat = np.zeros(len(joints))
@@ -51,71 +51,26 @@ class Drives:
         """... from this, the cycle before's."""
         self.nonfinite = False
         """The last command had a non-finite entry (dropped to zero torque)."""
-        self._peak = self.tau_max.copy()
-        self._rated = self.tau_rated.copy()
-        self._limit = np.zeros(len(joints))
-        self._inv_speed = 1.0 / self.speed_max
-        self._fold_span = 1.0 - DRIVE_FOLDBACK_START
-        self._tau, self._lo, self._hi, self._fade, self._w = (np.zeros(len(joints))
-                                                             for _ in range(5))
+        # The kernel's constants, per drive: peak and rated torque [N m], 1 / no-load
+        # speed [s/rad], dt / thermal time constant [-].
+        self._drive = np.array([self.tau_max, self.tau_rated, 1.0 / self.speed_max,
+                                dt_s / np.array([j.thermal_tau_s for j in joints])])
+        c = self.elbow_curve
+        self._elbow = np.array([torque_scale, c.best_angle_rad, c.half_width_rad,
+                                c.rated_best_nm, c.rated_best_nm - c.rated_at_edges_nm,
+                                c.rated_floor_nm, c.peak_over_rated, DRIVE_FOLDBACK_START,
+                                1.0 - DRIVE_FOLDBACK_START])
+        self._full = np.ones(len(joints))
 
     def torques(self, cmd: Command, q: np.ndarray, dq: np.ndarray,
                 scale: np.ndarray | None = None) -> np.ndarray:
         """Joint torques [N m] for `cmd` at joint state `q` [rad], `dq` [rad/s]; `scale`
         [-] (per drive) weakens the drives: each gives that share of its limits."""
-        # In place on preallocated buffers: this runs every 1 ms cycle.
-        tau, lo, hi, fade, w = self._tau, self._lo, self._hi, self._fade, self._w
-        np.subtract(cmd.q_ref, q, out=tau)
-        tau *= cmd.kp
-        np.subtract(cmd.dq_ref, dq, out=lo)
-        lo *= cmd.kd
-        tau += lo
-        tau += cmd.tau_ff
-        # A driver drops a non-finite command rather than pass it to the motor.
-        self.nonfinite = not np.isfinite(tau.sum())
-        if self.nonfinite:
-            tau[~np.isfinite(tau)] = 0.0
-        peak, rated, limit = self._peak, self._rated, self._limit
-        for e in self.elbows:
-            r = self.torque_scale * self.elbow_curve.rated(float(q[e]))
-            rated[e] = r
-            peak[e] = self.elbow_curve.peak_over_rated * r
-        # Fold-back: from peak at DRIVE_FOLDBACK_START to rated at a heat of 1.
-        np.subtract(self.heat, DRIVE_FOLDBACK_START, out=w)
-        w /= self._fold_span
-        np.minimum(np.maximum(w, 0.0, out=w), 1.0, out=w)
-        np.subtract(rated, peak, out=limit)
-        limit *= w
-        limit += peak
-        if scale is not None:
-            limit *= scale
-        # Torque available in the direction of motion falls with speed.
-        np.abs(dq, out=fade)
-        fade *= self._inv_speed
-        np.subtract(1.0, fade, out=fade)
-        # Already <= 1. maximum/minimum, not np.clip: its dispatch costs ten ufuncs.
-        np.maximum(fade, 0.0, out=fade)
-        fade *= limit
-        np.copyto(hi, limit)
-        np.negative(limit, out=lo)
-        np.copyto(hi, fade, where=dq > 0)
-        np.negative(fade, out=fade)
-        np.copyto(lo, fade, where=dq < 0)
-        out = np.minimum(np.maximum(tau, lo), hi)
-        np.not_equal(out, tau, out=self.saturated)
-        # The thermal state: heat += (dt / tau_th) ((tau / (s tau_rated))^2 - heat); a
-        # weakened drive heats as much for its smaller torque.
-        np.divide(out, rated, out=w)
-        if scale is not None:
-            np.divide(w, scale, out=w, where=scale > 0.0)
-        np.multiply(w, w, out=w)
-        w -= self.heat
-        w *= self._k
-        self.heat += w
-        if self.fold_changed:  # the change was reported last cycle
-            self.was_folded[:] = self.folded
-        np.greater(self.heat, DRIVE_FOLDBACK_START, out=self.folded)
-        self.fold_changed = not np.array_equal(self.folded, self.was_folded)
+        out = np.empty(len(self.names))
+        self.nonfinite, self.fold_changed = drive_torques(
+            cmd.q_ref, cmd.dq_ref, cmd.kp, cmd.kd, cmd.tau_ff, q, dq,
+            self._full if scale is None else scale, self._drive, self.elbows, self._elbow,
+            self.heat, self.folded, self.was_folded, self.fold_changed, self.saturated, out)
         return out
 
     def fold_events(self, time: float, events: EventSink) -> None:
@@ -130,3 +85,63 @@ class Drives:
             else:
                 events.emit(Event(time, "info", f"drive {name} has cooled: full torque again",
                                   {"joint": name}))
+
+
+@numba.njit(cache=True)
+def drive_torques(q_ref: np.ndarray, dq_ref: np.ndarray, kp: np.ndarray, kd: np.ndarray,
+                  tau_ff: np.ndarray, q: np.ndarray, dq: np.ndarray, scale: np.ndarray,
+                  drive: np.ndarray, elbows: np.ndarray, elbow: np.ndarray, heat: np.ndarray,
+                  folded: np.ndarray, was_folded: np.ndarray, fold_changed: bool,
+                  saturated: np.ndarray, out: np.ndarray) -> tuple[bool, bool]:
+    """`Drives.torques` as one compiled loop over the drives (numba; `NUMBA_DISABLE_JIT=1`
+    runs it as Python): the torques into `out` [N m], `heat`, `folded`, `was_folded` and
+    `saturated` updated in place; returns (a non-finite command was dropped, `folded`
+    changed). `drive` (4, n): peak and rated torque [N m], 1 / no-load speed [s/rad],
+    dt / thermal time constant [-]; `elbow`: the torque scale [-] and the
+    `ElbowTorqueCurve` (best angle, half width [rad], rated best, its drop to the edges,
+    floor [N m], peak over rated [-]), the fold-back's start and span [-]."""
+    n = out.size
+    nonfinite = False
+    for j in range(n):
+        t = (q_ref[j] - q[j]) * kp[j] + (dq_ref[j] - dq[j]) * kd[j] + tau_ff[j]
+        # A driver drops a non-finite command rather than pass it to the motor.
+        if not np.isfinite(t):
+            t = 0.0
+            nonfinite = True
+        out[j] = t
+    if fold_changed:  # the change was reported last cycle
+        was_folded[:] = folded
+    torque_scale, best, half, rated_best, drop = elbow[0], elbow[1], elbow[2], elbow[3], elbow[4]
+    floor, peak_over_rated, start, span = elbow[5], elbow[6], elbow[7], elbow[8]
+    changed = False
+    for j in range(n):
+        peak, rated = drive[0, j], drive[1, j]
+        for e in elbows:
+            if e == j:  # the ball screw's angle-dependent curve (Figure 4)
+                u = (q[j] - best) / half
+                r = rated_best - drop * u * u
+                rated = torque_scale * (r if r >= floor else floor)
+                peak = peak_over_rated * rated
+        # Fold-back: from peak at the fold-back start to rated at a heat of 1.
+        w = (heat[j] - start) / span
+        w = min(max(w, 0.0), 1.0)
+        limit = ((rated - peak) * w + peak) * scale[j]
+        # Torque available in the direction of motion falls with speed (full braking).
+        fade = 1.0 - abs(dq[j]) * drive[2, j]
+        fade = (fade if fade >= 0.0 else 0.0) * limit
+        hi = fade if dq[j] > 0.0 else limit
+        lo = -fade if dq[j] < 0.0 else -limit
+        t = out[j]
+        tau = t if t >= lo else lo
+        tau = tau if tau <= hi else hi
+        saturated[j] = tau != t
+        out[j] = tau
+        # The thermal state: heat += (dt / tau_th) ((tau / (s tau_rated))^2 - heat); a
+        # weakened drive heats as much for its smaller torque.
+        x = tau / rated
+        if scale[j] > 0.0:
+            x /= scale[j]
+        heat[j] += (x * x - heat[j]) * drive[3, j]
+        folded[j] = heat[j] > start
+        changed |= folded[j] != was_folded[j]
+    return nonfinite, changed
