@@ -101,7 +101,7 @@ def main() -> None:
         for _ in range(args.blocks):
             raw.append(raw_block(raw_sim, args.steps))
             loop.append(loop_block(run_loop, args.steps))
-        telemetry.flush()
+        telemetry.close()
     raw_us, loop_us = np.concatenate(raw) / 1e3, np.concatenate(loop) / 1e3
     print(f"scenario {args.scenario}: {args.blocks} x {args.steps} steps of each loop")
     print(f"{'loop':32s} {'p50 us':>8s} {'p99 us':>8s} {'mean us':>8s} {'steps/s':>9s}")

@@ -40,7 +40,7 @@ def closed_loop(scenario: Scenario, seconds: float | None = None,
     assert loop.run(cycles) == cycles, loop.events
     if writer is None:
         return loop, None
-    writer.flush()
+    writer.close()
     return loop, read_telemetry(telemetry)
 
 
@@ -95,7 +95,7 @@ def one_controller_loop(tmp_path: Path, scenario: dict, q0: np.ndarray, pitch0: 
                    after_command=[writer.capture])
     cycles = round(duration_s / sim.dt_s)
     assert loop.run(cycles) == cycles
-    writer.flush()
+    writer.close()
     return read_telemetry(tmp_path / "telemetry.parquet"), ctl, scenario
 
 

@@ -21,7 +21,7 @@ from wheelleg.eval.metrics import generic_metrics, static_support
 from wheelleg.eval.records import SCENARIO_FILE
 from wheelleg.eval.scenario_supervisor import start_posture, supervisor
 from wheelleg.eval.standup_metrics import liftoff_times
-from wheelleg.eval.telemetry import TelemetryWriter, read_telemetry
+from wheelleg.eval.telemetry import TelemetryWriter
 from wheelleg.loop import Progress, Realtime, RunLoop, stop_on_signals
 from wheelleg.models.kneel import stable_region
 from wheelleg.operator.timeline import Timeline
@@ -30,8 +30,6 @@ from wheelleg.scenarios.loader import scenario_yaml
 from wheelleg.scenarios.schema import Scenario
 from wheelleg.sim.engines import make_robot
 from wheelleg.sim.truth import true_params
-from wheelleg.viz.plots import plot_run, plot_support_margin
-from wheelleg.viz.standup_plots import plot_standup
 from wheelleg.viz.video import VideoOptions, VideoRecorder
 
 ARTIFACTS = ("metrics.json", "scenario.yaml", "telemetry.parquet", "events.jsonl", "plots",
@@ -91,11 +89,13 @@ def _write_json(path: Path, obj: Any) -> None:
 def run_scenario(scenario: Scenario, out_dir: Path, seed: int | None = None,
                  video: bool | VideoOptions = False, realtime: bool = False,
                  plots: bool = True, progress: bool | None = None,
-                 engine: str = "mujoco") -> RunResult:
+                 engine: str = "mujoco", telemetry: bool = True) -> RunResult:
     """Simulate `scenario` on the physics `engine` (`sim.engines.ENGINES`), write the
     run folder `out_dir`, return the metrics. `video`: also render video.mp4 (`True`:
     with the default `VideoOptions`; MuJoCo only). `progress`: show the run's progress
-    on stderr (`loop.Progress`); None: when stderr is a terminal."""
+    on stderr (`loop.Progress`); None: when stderr is a terminal. `telemetry`: False
+    writes telemetry.parquet only when the run fails (a campaign's trials: the metrics
+    come from the telemetry in memory)."""
     if video and engine != "mujoco":
         raise ValueError("--video: rendered by MuJoCo, so with --engine mujoco only")
     seed = scenario.seed if seed is None else seed
@@ -113,9 +113,11 @@ def run_scenario(scenario: Scenario, out_dir: Path, seed: int | None = None,
     wall0 = time.perf_counter()
     metrics: dict[str, Any] = {"scenario": scenario.name, "seed": seed, "engine": engine,
                                "completed": False, "success": False}
+    tel: dict[str, np.ndarray] = {}
     try:
-        metrics.update(_simulate(scenario, out_dir, seed, events, video, realtime, progress,
-                                 engine))
+        tel, out = _simulate(scenario, out_dir, seed, events, video, realtime, progress,
+                             engine, telemetry)
+        metrics.update(out)
     except Exception as exc:  # a bug must still leave a complete run folder
         events.emit(Event(0.0, "fault", f"run aborted: {type(exc).__name__}: {exc}",
                            {"traceback": traceback.format_exc()}))
@@ -126,8 +128,8 @@ def run_scenario(scenario: Scenario, out_dir: Path, seed: int | None = None,
     if metrics.get("sim_time_s"):
         metrics["realtime_factor"] = metrics["sim_time_s"] / metrics["wall_time_s"]
     _write_json(out_dir / "metrics.json", metrics)
-    if plots and (out_dir / "telemetry.parquet").exists() and "error" not in metrics:
-        write_plots(read_telemetry(out_dir / "telemetry.parquet"), out_dir / "plots", scenario)
+    if plots and tel and "error" not in metrics:
+        write_plots(tel, out_dir / "plots", scenario)
     return RunResult(out_dir, metrics)
 
 
@@ -135,6 +137,10 @@ def write_plots(tel: dict[str, np.ndarray], out: Path, scenario: Scenario) -> No
     """The run's figures, with what only evaluation knows: the true robot's kneeling
     stable region, the support margin over the statically stable phases, and the
     stand-up's (Figure 18) with the lift-offs the controller logged."""
+    # Imported here: matplotlib is a fifth of the imports of a run without plots.
+    from wheelleg.viz.plots import plot_run, plot_support_margin
+    from wheelleg.viz.standup_plots import plot_standup
+
     requests = {e.request for e in scenario.operator.timeline}
     region = stable_region(true_params(scenario)) if "kneel" in requests else None
     path = crawl_path(scenario)
@@ -164,11 +170,27 @@ def prepare(scenario: Scenario, seed: int | None = None,
 
 
 def _simulate(scenario: Scenario, out_dir: Path, seed: int, events: EventLog,
-              video: bool | VideoOptions, realtime: bool,
-              progress: bool | None, engine: str) -> dict[str, Any]:
+              video: bool | VideoOptions, realtime: bool, progress: bool | None,
+              engine: str, stream: bool) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+    """The telemetry's columns and the metrics of the run. Not `stream`ing, the
+    telemetry is written only if the run fails (or raises)."""
     loop = prepare(scenario, seed, events, engine)
+    telemetry = TelemetryWriter(out_dir / "telemetry.parquet", loop.robot.truth(), stream)
+    success = False
+    try:
+        tel, out = _run(scenario, out_dir, loop, telemetry, video, realtime, progress)
+        success = out["success"]
+    finally:
+        telemetry.close()
+        if not success:
+            telemetry.write()
+    return tel, out
+
+
+def _run(scenario: Scenario, out_dir: Path, loop: RunLoop, telemetry: TelemetryWriter,
+         video: bool | VideoOptions, realtime: bool, progress: bool | None
+         ) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
     sim = loop.robot
-    telemetry = TelemetryWriter(out_dir / "telemetry.parquet", sim.truth())
     loop.after_command.append(telemetry.capture)
     # Before the video's bar, so that it is the top line of the two.
     shown = Progress(scenario.duration_s, show=progress)
@@ -188,10 +210,10 @@ def _simulate(scenario: Scenario, out_dir: Path, seed: int, events: EventLog,
             done = loop.run(n_steps)
     finally:
         shown.close()
-    telemetry.flush()
     if recorder is not None:
         recorder.close()
-    tel = read_telemetry(out_dir / "telemetry.parquet")
+    telemetry.close()
+    tel = telemetry.columns()
     out = generic_metrics(tel, placed_kneeling=scenario.robot.initial.pose == "kneel")
     out.update(drive_metrics(tel, scenario))
     out.update(scenario_metrics(tel, scenario, out_dir / "events.jsonl"))
@@ -210,4 +232,4 @@ def _simulate(scenario: Scenario, out_dir: Path, seed: int, events: EventLog,
                        "ok": e.check(value)})
     out["expectations"] = checks
     out["success"] = out["completed"] and all(c["ok"] for c in checks)
-    return out
+    return tel, out

@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import multiprocessing
 import os
-import shutil
 import signal
 import tempfile
 from collections.abc import Iterator
@@ -70,13 +69,12 @@ def _blas_env() -> Iterator[None]:
 def run_trial(scenario: Scenario, out_dir: Path, keep_telemetry: bool,
               engine: str = "mujoco") -> dict[str, Any]:
     """Runs one trial into `out_dir` (plots off) on the physics `engine` and returns its
-    metrics. The telemetry of a successful trial is deleted unless `keep_telemetry`:
-    the trial's scenario file reproduces it."""
+    metrics. The telemetry of a successful trial is not written unless `keep_telemetry`
+    (its metrics come from the telemetry in memory): the trial's scenario file
+    reproduces it."""
     # No progress line: the campaign's own bar is the terminal's.
-    result = run_scenario(scenario, out_dir, plots=False, progress=False, engine=engine)
-    if not keep_telemetry and result.exit_code == 0:
-        shutil.rmtree(out_dir / "telemetry.parquet", ignore_errors=True)
-    return result.metrics
+    return run_scenario(scenario, out_dir, plots=False, progress=False, engine=engine,
+                        telemetry=keep_telemetry).metrics
 
 
 def run_trial_shipped(scenario: Scenario, keep_telemetry: bool,
