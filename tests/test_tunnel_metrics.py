@@ -107,13 +107,15 @@ def test_probes_find_the_crawling_robots_top_front_and_back():
     q, pitch = initial_posture("crawl", Dynamics(), None, H)
     geoms = RobotGeoms(sim.model)
     assert geoms.n == 17  # torso, neck, head; 4 per leg, 3 per arm
-    rows = np.zeros((2, geoms.n, GEOM_ROW))
+    xpos, xmat = np.zeros((2, sim.model.ngeom, 3)), np.zeros((2, sim.model.ngeom, 9))
     # Heading +y along the tunnel, the torso origin 1 m short of the entrance ...
     sim.place(q, pitch, x_m=1.5, y_m=-1.0, yaw_rad=np.pi / 2)
-    geoms.capture(sim.data, rows[0])
+    xpos[0], xmat[0] = sim.data.geom_xpos, sim.data.geom_xmat
     # ... then 2.2 m further on, 1.2 m past the exit.
     sim.place(q, pitch, x_m=1.5, y_m=1.2, yaw_rad=np.pi / 2)
-    geoms.capture(sim.data, rows[1])
+    xpos[1], xmat[1] = sim.data.geom_xpos, sim.data.geom_xmat
+    rows = geoms.poses(xpos, xmat)
+    assert rows.shape == (2, geoms.n, GEOM_ROW)
     cols = probe_columns(geoms, rows, sc.world.tunnels)
     # The top of the torso box is H + thickness / 2 (the wheels pressed in by a hair).
     np.testing.assert_allclose(cols["robot_top_z_m"], H + G.torso_thickness / 2, atol=2e-3)

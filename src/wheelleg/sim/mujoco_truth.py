@@ -16,7 +16,6 @@ import numpy as np
 from wheelleg.robot.joints import ACTUATED
 from wheelleg.robot.tree import ROOT
 from wheelleg.sim.probes import RobotGeoms
-from wheelleg.sim.reach import GEOM_ROW
 from wheelleg.sim.truth import CHUNK_ROWS, Truth
 from wheelleg.sim.truth_columns import (
     BODY,
@@ -57,7 +56,8 @@ class MujocoTruth(Truth):
         self._sens = np.zeros((n, m.nsensordata))
         self._xpos = np.zeros((n, m.nbody, 3))
         self._com = np.zeros((n, 3))
-        self._geom = np.zeros((n, self.geoms.n, GEOM_ROW))
+        self._geom_xpos = np.zeros((n, m.ngeom, 3))
+        self._geom_xmat = np.zeros((n, m.ngeom, 9))
         self._now_prev: tuple[float, ...] | None = None
 
     def capture(self, row: int) -> None:
@@ -67,7 +67,8 @@ class MujocoTruth(Truth):
         self._sens[row] = d.sensordata
         self._xpos[row] = d.xpos
         self._com[row] = d.subtree_com[self.robot_body]
-        self.geoms.capture(d, self._geom[row])
+        self._geom_xpos[row] = d.geom_xpos
+        self._geom_xmat[row] = d.geom_xmat
 
     def now(self) -> dict[str, float]:
         # The pose part of `columns` for one cycle, in scalar arithmetic: numpy's per-call
@@ -125,5 +126,6 @@ class MujocoTruth(Truth):
                         quat=sens[:, sim.sensor_slice["imu_quat"]],
                         q=sens[:, sim.sensor_slice["q"]], dq=sens[:, sim.sensor_slice["dq"]],
                         bodies=self._xpos[:n, self._bodies], com=self._com[:n],
-                        contacts=contacts, knee_force=knee_force, geoms=self._geom[:n])
+                        contacts=contacts, knee_force=knee_force,
+                        geoms=self.geoms.poses(self._geom_xpos[:n], self._geom_xmat[:n]))
         return self._derive(rows)

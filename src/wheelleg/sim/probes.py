@@ -1,6 +1,6 @@
 """What the MuJoCo backend's contact sensors and geoms say, for evaluation only.
 
-`RobotGeoms` copies each robot geom's pose every cycle (a plain copy) for
+`RobotGeoms` picks the robot geoms' poses out of every geom's, copied each cycle, for
 `sim.reach.probe_columns`; `TouchWatch` names the unwanted contacts as they start, for
 the run log.
 """
@@ -29,10 +29,11 @@ class RobotGeoms(ShapeSet):
         super().__init__([_KIND.get(int(k), str(k)) for k in model.geom_type[self.index]],
                          model.geom_size[self.index])
 
-    def capture(self, data: mujoco.MjData, out: np.ndarray) -> None:
-        """Copy this cycle's geom poses into `out`, (n, GEOM_ROW)."""
-        out[:, :3] = data.geom_xpos[self.index]
-        out[:, 3:] = data.geom_xmat[self.index]
+    def poses(self, geom_xpos: np.ndarray, geom_xmat: np.ndarray) -> np.ndarray:
+        """The robot geoms' poses (m, n, GEOM_ROW) in `m` cycles, from every geom's
+        position (m, ngeom, 3) and orientation (m, ngeom, 9) in those cycles (the loop
+        copies the whole arrays: a fancy-indexed copy costs seven times as much)."""
+        return np.concatenate((geom_xpos[:, self.index], geom_xmat[:, self.index]), axis=2)
 
 
 class TouchWatch:
