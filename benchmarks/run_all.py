@@ -1,11 +1,12 @@
-"""Every benchmark in one table: control cycle per mode, gain update, QP solve,
-closed-loop real-time factor per built-in scenario, campaign throughput, peak memory.
+"""Every benchmark in one table: control cycle per mode, where a cycle's time goes,
+gain update, QP solve, closed-loop real-time factor per built-in scenario (in process,
+and as whole `wheelleg run` processes), campaign throughput, peak memory.
 
     .venv/bin/python benchmarks/run_all.py [--seconds 5] [--rounds 3] [--trials 16]
                                            [--workers 2] [--out runs]
 
 Prints the table and writes it to OUT/benchmarks.md, with every number in
-OUT/benchmarks.json. Five to six minutes on the project's 2-core machine. Timings are
+OUT/benchmarks.json. Eight to ten minutes on the project's 2-core machine. Timings are
 p50/p99 over many samples and ratios, never single times; the load average is
 recorded with them, since a busy machine stretches the tails.
 """
@@ -22,6 +23,8 @@ import argparse  # noqa: E402
 import json  # noqa: E402
 import platform  # noqa: E402
 import resource  # noqa: E402
+import subprocess  # noqa: E402
+import sys  # noqa: E402
 import tempfile  # noqa: E402
 import time  # noqa: E402
 from collections import defaultdict  # noqa: E402
@@ -34,6 +37,7 @@ import numpy as np  # noqa: E402
 import quadprog  # noqa: E402
 
 # The sibling scripts: run as a script, this folder is on sys.path.
+from bench_breakdown import PARTS, breakdown  # noqa: E402
 from bench_control_cycle import cycles  # noqa: E402
 from bench_gain_update import sequence  # noqa: E402
 from bench_sim_loop import raw_block  # noqa: E402
@@ -57,6 +61,11 @@ CYCLE_SCENARIOS: dict[str, float | None] = {
 the `--seconds` window). Kneeling runs whole: lowering takes its first 6.5 s, and the
 fall, landing and hold that follow are the kneel controller's own work. The stand-up
 runs to a second after its hand-over to balance."""
+BREAKDOWN_SCENARIOS = ("balance_drive", "crawl_tunnel", "kneel")
+"""Built-ins whose cycles are broken down into their parts (`bench_breakdown.py`)."""
+PROCESS_SCENARIOS = ("balance_drive", "crawl_tunnel", "kneel", "mission")
+"""Built-ins whose real-time factor is also counted as whole `wheelleg run` processes
+(issue 19's figure: >= 15x on one core)."""
 CYCLE_TARGET_US = 200.0
 """Control cycle p99 target of issue 6 [us]."""
 QP_SCENARIOS = ("crawl_tunnel", "crawl_low")
@@ -177,6 +186,48 @@ def realtime_factors() -> dict[str, Any]:
     return out
 
 
+def cycle_breakdowns(seconds: float) -> dict[str, Any]:
+    """Per scenario of `BREAKDOWN_SCENARIOS`: each part's mean [us] and in raw steps of
+    the same run, its share, p50 and p99 [us] (`bench_breakdown.breakdown`)."""
+    out = {}
+    for name in BREAKDOWN_SCENARIOS:
+        r = breakdown(name, seconds)
+        raw50 = float(np.percentile(r["raw_step_us"], 50))
+        total = r["parts_us"]["cycle"].mean()
+        flush = r["parts_us"]["telemetry_flush"].sum() / r["cycles"]
+        parts = {}
+        for part in PARTS:
+            x = r["parts_us"][part]
+            mean = x.sum() / r["cycles"] - (flush if part == "telemetry" else 0.0)
+            parts[part] = {"mean_us": mean, "raw_steps": mean / raw50, "share": mean / total,
+                           "p50_us": float(np.percentile(x, 50)),
+                           "p99_us": float(np.percentile(x, 99))}
+        out[name] = {"cycles": r["cycles"], "raw_step_p50_us": raw50,
+                     "cycle_us": percentiles(r["parts_us"]["cycle"]), "parts": parts}
+    return out
+
+
+def process_realtime_factors(rounds: int) -> dict[str, Any]:
+    """Each of `PROCESS_SCENARIOS` run `rounds` times as a whole `wheelleg run` process
+    (no plots), scenarios interleaved: simulated time over the process's wall time,
+    interpreter start-up and imports included [-]."""
+    walls: dict[str, list[float]] = defaultdict(list)
+    sim_time: dict[str, float] = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        for _ in range(rounds):
+            for name in PROCESS_SCENARIOS:
+                out = Path(tmp) / name
+                t0 = time.perf_counter()
+                subprocess.run([sys.executable, "-m", "wheelleg", "run", name, "--no-plots",
+                                "--out", str(out)], check=False, capture_output=True)
+                walls[name].append(time.perf_counter() - t0)
+                sim_time[name] = json.loads((out / "metrics.json").read_text())["sim_time_s"]
+    return {name: {"sim_time_s": sim_time[name], "wall_time_s": percentiles(np.array(w)),
+                   "realtime_factor_p50": sim_time[name] / float(np.percentile(w, 50)),
+                   "realtime_factor_best": sim_time[name] / min(w)}
+            for name, w in walls.items()}
+
+
 def campaign(trials: int, workers: int) -> dict[str, Any]:
     """A default-randomization local campaign of crawl_rest (5 s simulated a trial),
     and the peak resident memory [MiB] of its largest worker."""
@@ -223,6 +274,14 @@ def rows(r: dict[str, Any]) -> list[tuple[str, str, str, str]]:
                     f"max {s['max']:.0f} us; p99 of each of {len(s['p99_per_round'])} rounds "
                     f"{min(s['p99_per_round']):.0f}-{max(s['p99_per_round']):.0f} us; "
                     f"p99 <= {CYCLE_TARGET_US:.0f} us: {ok}"))
+    for name, b in r["cycle_breakdown"].items():
+        parts = b["parts"]
+        out.append(("cycle breakdown", name,
+                    f"p50 {b['cycle_us']['p50']:.0f} us, p99 {b['cycle_us']['p99']:.0f} us",
+                    f"{b['cycles']} cycles, raw step {b['raw_step_p50_us']:.1f} us in the same "
+                    "run; mean per part in raw steps (share): " + ", ".join(
+                        f"{p} {s['raw_steps']:.2f} ({100 * s['share']:.0f}%)"
+                        for p, s in parts.items())))
     g = r["gain_update_us"]
     out.append(("gain update", "GainSchedule.update",
                 f"p50 {g['schedule']['p50']:.1f} us, p99 {g['schedule']['p99']:.1f} us",
@@ -246,6 +305,12 @@ def rows(r: dict[str, Any]) -> list[tuple[str, str, str, str]]:
         out.append(("real-time factor", name, f"{s['realtime_factor']:.1f}x",
                     f"{s['sim_time_s']:.0f} s simulated in {s['wall_time_s']:.1f} s"
                     + ("" if s["success"] else "; expectations failed")))
+    for name, s in r["process_realtime_factor"].items():
+        w = s["wall_time_s"]
+        out.append(("real-time factor, process", name, f"{s['realtime_factor_p50']:.1f}x",
+                    f"whole `wheelleg run --no-plots`, {w['n']} runs: {s['sim_time_s']:.0f} s "
+                    f"simulated in p50 {w['p50']:.1f} s (best {s['realtime_factor_best']:.1f}x); "
+                    "target >= 15x"))
     c = r["campaign"]
     t = c["trial_wall_s"]
     out.append(("campaign", f"{c['scenario']}, {c['workers']} local workers",
@@ -304,10 +369,12 @@ def main() -> None:
     r["campaign"] = campaign(args.trials, args.workers)
     r["host_mj_step_us"] = host_speed()
     r["control_cycle_us"] = control_cycles(args.seconds, args.rounds)
+    r["cycle_breakdown"] = cycle_breakdowns(args.seconds)
     r["gain_update_us"] = gain_update()
     r["qp_solve_us"] = qp_solve()
     r["standup_qp_us"] = standup_qp(args.rounds)
     r["realtime_factor"] = realtime_factors()
+    r["process_realtime_factor"] = process_realtime_factors(args.rounds)
     r["peak_rss_mib"] = _rss_mib(resource.RUSAGE_SELF)
     host["load_after"] = os.getloadavg()
     r["wall_time_s"] = time.perf_counter() - t0
