@@ -6,7 +6,8 @@ and as whole `wheelleg run` processes), campaign throughput, peak memory.
                                            [--workers 2] [--out runs]
 
 Prints the table and writes it to OUT/benchmarks.md, with every number in
-OUT/benchmarks.json. Eight to ten minutes on the project's 2-core machine. Timings are
+OUT/benchmarks.json. Five to six minutes on the project's 2-core machine, and the whole
+processes of `--rounds` rounds (146 s simulated a round) on top. Timings are
 p50/p99 over many samples and ratios, never single times; the load average is
 recorded with them, since a busy machine stretches the tails.
 """
