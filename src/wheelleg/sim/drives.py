@@ -27,18 +27,15 @@ class Drives:
     From `DRIVE_FOLDBACK_START` on the drive folds its limit back, linearly to the
     rated torque at 1, as hardware drives do: a demand above the rated torque then
     cannot be held for ever (`folded` says which drives are derating).
+
+    The model runs as one compiled kernel (`drive_torques`) over the drives each cycle.
     """
 
     def __init__(self, params: RobotParams, torque_scale: float = 1.0, dt_s: float = 0.001
                  ) -> None:
         joints = params.actuated_joints
         self.names = [j.name for j in joints]
-        self.tau_max = torque_scale * np.array([j.torque_max_nm for j in joints])
-        self.tau_rated = torque_scale * np.array([j.torque_rated_nm for j in joints])
-        self.speed_max = np.array([j.speed_max_radps for j in joints])
         self.elbows = np.array([INDEX[f"{s}_elbow"] for s in params.sides])
-        self.elbow_curve = params.elbow_curve
-        self.torque_scale = torque_scale
         self.saturated = np.zeros(len(joints), dtype=bool)
         """Drives at their torque limit in the last cycle."""
         self.heat = np.zeros(len(joints))
@@ -53,9 +50,12 @@ class Drives:
         """The last command had a non-finite entry (dropped to zero torque)."""
         # The kernel's constants, per drive: peak and rated torque [N m], 1 / no-load
         # speed [s/rad], dt / thermal time constant [-].
-        self._drive = np.array([self.tau_max, self.tau_rated, 1.0 / self.speed_max,
-                                dt_s / np.array([j.thermal_tau_s for j in joints])])
-        c = self.elbow_curve
+        self._drive = np.array([
+            torque_scale * np.array([j.torque_max_nm for j in joints]),
+            torque_scale * np.array([j.torque_rated_nm for j in joints]),
+            1.0 / np.array([j.speed_max_radps for j in joints]),
+            dt_s / np.array([j.thermal_tau_s for j in joints])])
+        c = params.elbow_curve
         self._elbow = np.array([torque_scale, c.best_angle_rad, c.half_width_rad,
                                 c.rated_best_nm, c.rated_best_nm - c.rated_at_edges_nm,
                                 c.rated_floor_nm, c.peak_over_rated, DRIVE_FOLDBACK_START,
