@@ -43,8 +43,8 @@ recording) and the Gymnasium environments, side by side; the command line, and
 `python -m wheelleg`, which runs it."""
 MUJOCO_LAYERS = {"sim", "export"}
 """The simulator and the files written for other tools (MJCF, a run's geometry)."""
-MUJOCO_ALLOWED = {"robot/mjcf.py", "viz/video.py", "cli.py"}
-"""Besides those layers: the model's MuJoCo spec, offscreen rendering and the viewer."""
+MUJOCO_ALLOWED = {"robot/mjcf.py", "viz/video.py", "viz/viewer.py"}
+"""Besides those layers: the model's MuJoCo spec, offscreen rendering and the live viewer."""
 
 
 def _layer(path: Path) -> str:

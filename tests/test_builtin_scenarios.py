@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pytest
 
@@ -67,3 +69,43 @@ def test_mission_goes_round_the_mode_cycle_through_the_passage(tmp_path):
     assert np.degrees(tel["yaw_w_rad"][end].mean()) == pytest.approx(30.0, abs=3.0)
     assert tel["com_z_m"][end].mean() == pytest.approx(0.72, abs=0.005)
     assert abs(m["handoff_com_x_m"]) <= 0.005 and m["knee_recontacts"] == 0
+
+
+def test_tunnels_auto_crawls_through_two_stands_up_between_and_stops_before_the_low_one(
+        tmp_path):
+    result = run_scenario(load_scenario("tunnels_auto"), tmp_path, plots=False)
+    m = result.metrics
+    assert m["completed"] and m["success"], [e for e in m["expectations"] if not e["ok"]]
+    assert not m["fell"] and m["body_contacts"] == 0 and m["tunnel_contacts"] == 0
+    # The robot changed mode by itself: down well before the first tunnel's mouth, and
+    # back up (crawl -> kneel -> standup -> balance) once the whole robot was out of the
+    # second, clear of its exit by the stand-up's swing; crawling under the clearance at
+    # least 0.3 m before every mouth it entered.
+    switches = m["autonomous_switches"]
+    assert [(s["from"], s["to"]) for s in switches] == [
+        ("balance", "kneel"), ("kneel", "kneel_to_crawl"), ("crawl", "crawl_to_kneel"),
+        ("kneel", "standup")]
+    assert all(s["tunnel"] == 0 and s["before_mouth_m"] > 0.3 for s in switches[:2])
+    assert all(s["exited_tunnel"] == 1 and s["past_exit_m"] > 0.3 for s in switches[2:])
+    assert m["ready_before_mouth_m"] >= 0.3 and m["tunnels_passed"] == 2
+    assert m["standup_failures"] == 0 and abs(m["handoff_com_x_m"]) <= 0.005
+    # The 0.36 m passage (below the lowest crawl, 0.39 m) never entered: stopped in front.
+    assert 0.0 < m["stopped_before_m"] < 1.0
+    tel = read_telemetry(tmp_path / "telemetry.parquet")
+    assert (tel["tunnel2_entered_m"] < 0.0).all()
+    # The torso went lower for the 0.43 m tunnel than for the 0.50 m one, and cleared both.
+    tops = []
+    for k, clearance in ((0, 0.50), (1, 0.43)):
+        under = (tel[f"tunnel{k}_entered_m"] > 0.0) & (tel[f"tunnel{k}_exited_m"] <= 0.0)
+        tops.append(tel["robot_top_z_m"][under].max())
+        assert tops[-1] < clearance
+    assert tops[1] < tops[0] - 0.02
+    assert 0.0 < m["min_clearance_m"] < 0.06
+    # Between the tunnels it drove balanced at full height.
+    between = (tel["tunnel1_exited_m"] > 0.0) & (tel["tunnel2_entered_m"] < -1.0) & \
+        (tel["mode"] == "balance")
+    assert between.sum() > 3000 and (tel["com_z_m"][between][-1000:] > 0.70).all()
+    events = [json.loads(line) for line in (tmp_path / "events.jsonl").open()]
+    stops = [e for e in events if e["kind"] == "autonomy" and "stopped" in e["message"]]
+    assert stops and "too low" in stops[-1]["message"]
+    assert stops[-1]["data"]["clearance_upper_m"] < 0.39

@@ -40,6 +40,9 @@ BAD = {
     "negative_handover_rate.yaml": (
         VALID + "controllers: {standup: {handover: {pitch_rate_radps: -0.1}}}\n",
         "controllers.standup.handover.pitch_rate_radps:"),
+    "autonomy_blind.yaml": (VALID + "autonomy: {enabled: true}\n", "sensors.rangefinders:"),
+    "sensor_inside.yaml": (VALID + "sensors:\n  rangefinders: [{body: torso, pos_m: [0, 0, "
+                           "0.3]}]\n", "sensors.rangefinders[0].pos_m: inside the robot"),
 }
 
 
@@ -317,3 +320,16 @@ def test_version_and_python_dash_m():
     proc = subprocess.run([sys.executable, "-m", "wheelleg", "list"], capture_output=True,
                           text=True)
     assert proc.returncode == 0 and "passive_fall" in proc.stdout
+
+
+def test_teleop_help_has_the_key_map_and_a_bad_scenario_is_exit_2(tmp_path, capsys):
+    from wheelleg.operator.teleop import KEY_HELP
+
+    with pytest.raises(SystemExit) as stop:
+        main(["teleop", "--help"])
+    assert stop.value.code == 0
+    assert " ".join(KEY_HELP.split()) in " ".join(capsys.readouterr().out.split())
+    out = tmp_path / "run"
+    code, _, err = _run_cli(["teleop", "no_such_scenario", "--out", str(out)], capsys)
+    assert code == 2 and len(err.strip().splitlines()) == 1 and "unknown scenario" in err
+    assert not out.exists()

@@ -89,3 +89,23 @@ def test_every_row_is_consistent(mode: Mode):
         if transition.then is not None:  # asked again where the first mode hands over
             assert transition.then in MODES[MODES[transition.to].handover].transitions
     assert not set(spec.transitions) & set(spec.refusals)
+
+
+def test_the_way_to_a_mode_is_read_from_the_table(monkeypatch):
+    """What the autonomy follows: the shortest chain of requests (None: a hand-over)."""
+    from wheelleg.eval.runner import prepare
+
+    supervisor = prepare(Scenario.model_validate({
+        "description": "t", "duration_s": 0.1,
+        "robot": {"initial": {"mode": "balance", "pose": "stand"}}})).controller
+    assert supervisor.way_to(Mode.BALANCE) == []
+    assert supervisor.way_to(Mode.CRAWL) == [Request.KNEEL, Request.KNEEL_TO_CRAWL, None]
+    # Back up from crawling: kneel by the motion library, stand up, hand over to balance.
+    supervisor.mode = Mode.CRAWL
+    assert supervisor.way_to(Mode.BALANCE) == [Request.CRAWL_TO_KNEEL, None, Request.STAND,
+                                               None]
+    # Without the stand-up's row in the kneeling mode, no way leads back to balancing.
+    kneel = MODES[Mode.KNEEL]
+    monkeypatch.setitem(MODES, Mode.KNEEL, replace(kneel, transitions={
+        r: t for r, t in kneel.transitions.items() if t.to is not Mode.STANDUP}))
+    assert supervisor.way_to(Mode.BALANCE) is None

@@ -67,6 +67,8 @@ sensors:
   command_latency_ms: 10
   gyro_bias_radps: [0.1, 0.2, 0.03]
   noise_scale: 2.0
+  rangefinders:
+    - {part: urg_04lx, body: torso, boresight_deg: 30.0, pos_m: [0.06, 0.0, 0.79]}
 operator:
   timeline:
     - {t_s: 0.5, v_mps: 1.0, yaw_rate_radps: 0.1, com_height_m: 0.72, ramp_s: 0.5}
@@ -217,6 +219,36 @@ controllers:
     fall_theta_rad: 0.6
     qp_failures_max: 50
     handover_timeout_s: 3
+  autonomy:
+    balance_margin_m: 0.15
+    crawl_margin_m: 0.03
+    impassable_margin_m: 0.03
+    ready_gap_m: 0.5
+    kneel_slide_m: 0.12
+    stop_gap_m: 0.4
+    decel_mps2: 0.4
+    approach_gain_per_s: 0.7
+    crawl_speed_mps: 0.3
+    reverse_speed_mps: 0.2
+    lookahead_m: 1
+    entry_gap_m: 0.05
+    stand_horizon_m: 3
+    rear_clearance_m: 0.8
+    sight_m: 6
+    settle_s: 0.5
+    still_mps: 0.03
+    at_point_m: 0.1
+    height_tol_m: 0.005
+  ceiling:
+    column_m: 0.05
+    row_m: 0.02
+    top_m: 2.4
+    length_m: 24
+    floor_tol_m: 0.1
+    rising_rad: 0.05
+    occupied_hits: 1.5
+    fade: 0.8
+    below_hits: 3
 expectations:
   - {metric: fell, equals: false}
   - {metric: v_rmse_mps, max: 0.05, name: "speed tracking"}
@@ -337,12 +369,6 @@ def test_name_and_source_are_not_yaml_keys(tmp_path: Path) -> None:
             id="bool-in-vector",
         ),
         pytest.param(
-            {"autonomy": {"enabled": True}},
-            "autonomy.enabled: not built yet: the supervisor does not switch modes on its "
-            "own; give the mode requests in operator.timeline",
-            id="autonomy-not-built",
-        ),
-        pytest.param(
             {"autonomy": {"enabled": 1}},
             "autonomy.enabled: input should be true or false, got 1",
             id="number-for-bool",
@@ -448,6 +474,42 @@ def test_name_and_source_are_not_yaml_keys(tmp_path: Path) -> None:
             "robot.initial.mode: must be one of 'passive', 'hold', 'balance', 'crawl' or 'kneel', "
             "got 'fly'",
             id="unknown-mode",
+        ),
+        pytest.param(
+            {"autonomy": {"enabled": True}},
+            "sensors.rangefinders: autonomy.enabled needs a rangefinder to see the way, e.g. "
+            "[{part: urg_04lx}] (on the head)",
+            id="autonomy-without-sensors",
+        ),
+        pytest.param(
+            {"sensors": {"rangefinders": [{"pos_m": [0.0, 0.0, 0.3]}]}},
+            "sensors.rangefinders[0].pos_m: inside the robot: 80 mm deep in the torso's shape "
+            "'torso'",
+            id="rangefinder-inside-the-torso",
+        ),
+        pytest.param(
+            {"sensors": {"rangefinders": [{"body": "left_thigh", "pos_m": [0.0, 0.0, -0.6]}]}},
+            "sensors.rangefinders[0].pos_m: 0.280 m from the left_thigh's nearest shape "
+            "('left_thigh'): a rangefinder is mounted on the body, within 0.1 m of it",
+            id="rangefinder-on-a-boom",
+        ),
+        pytest.param(
+            {"sensors": {"rangefinders": [{"body": "left_calf"}]}},
+            "sensors.rangefinders[0].pos_m: missing required key (the default is on the head, "
+            "for body torso)",
+            id="rangefinder-off-the-head-without-a-place",
+        ),
+        pytest.param(
+            {"sensors": {"rangefinders": [{"body": "tail"}]}},
+            "sensors.rangefinders[0].body: must be a robot body (torso, left_thigh, left_calf, "
+            "left_wheel, right_thigh, right_calf, right_wheel, left_upper_arm, left_forearm, "
+            "left_wrist_wheel, right_upper_arm, right_forearm, right_wrist_wheel), got 'tail'",
+            id="rangefinder-on-no-body",
+        ),
+        pytest.param(
+            {"sensors": {"rangefinders": [{"part": "kinect"}]}},
+            "sensors.rangefinders[0].part: must be one of 'urg_04lx', got 'kinect'",
+            id="rangefinder-unknown-part",
         ),
     ],
 )
@@ -683,6 +745,7 @@ def test_defaults_fill_in(tmp_path: Path) -> None:
         "command_latency_ms": 1,
         "gyro_bias_radps": None,
         "noise_scale": 1.0,
+        "rangefinders": [],
     }
     assert (s.operator.timeline, s.operator.path) == ([], None)
     assert s.disturbances.pushes == []

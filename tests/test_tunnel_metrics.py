@@ -10,9 +10,10 @@ from wheelleg.eval.tunnel_metrics import tunnel_metrics
 from wheelleg.models.crawl_kinematics import crawl_posture, leg_reach
 from wheelleg.robot.dynamics import Dynamics
 from wheelleg.robot.params import DEFAULT
+from wheelleg.robot.shapes import GEOM_ROW
 from wheelleg.scenarios.schema import Scenario, Sensors
 from wheelleg.sim.probes import RobotGeoms
-from wheelleg.sim.reach import GEOM_ROW, probe_columns
+from wheelleg.sim.reach import probe_columns
 from wheelleg.sim.simulation import Simulation
 
 G = DEFAULT.geometry

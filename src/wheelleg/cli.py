@@ -1,5 +1,5 @@
 """The `wheelleg` command line: run, list, plot, model export, export, replay, view,
-campaign."""
+teleop, campaign."""
 
 from __future__ import annotations
 
@@ -10,6 +10,7 @@ import sys
 from dataclasses import replace
 from datetime import datetime
 from pathlib import Path
+from typing import NoReturn
 
 # One BLAS thread: the 1 kHz loop's small matrices only lose to threading overhead.
 for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
@@ -137,20 +138,10 @@ def cmd_run(args: argparse.Namespace) -> int:
                        f"(not {args.engine})")
     from wheelleg.eval.runner import run_scenario
 
-    stamp = datetime.now().strftime("%Y%m%d-%H%M%S")
-    out = _folder(Path(args.out) if args.out else Path("runs") / f"{scenario.name}-{stamp}",
-                  "--out")
+    out = _folder(_run_folder(args, scenario.name), "--out")
     result = run_scenario(scenario, out, seed=seed, video=video or False,
                           realtime=args.realtime, plots=not args.no_plots, engine=args.engine)
-    m = result.metrics
-    status = "ok" if result.exit_code == 0 else ("FAILED" if m["completed"] else "INCOMPLETE")
-    print(f"{scenario.name}: {status}  ({out})")
-    for e in m.get("expectations", []):
-        mark = "ok  " if e["ok"] else "FAIL"
-        print(f"  {mark} {e['name']}: {e['value']!r} (expected {e['bound']})")
-    if "error" in m:
-        print(f"  error: {m['error']} (see events.jsonl)")
-    return result.exit_code
+    return _report(scenario.name, out, result)
 
 
 def cmd_list(args: argparse.Namespace) -> int:
@@ -275,27 +266,55 @@ def cmd_replay(args: argparse.Namespace) -> int:
     return result.exit_code
 
 
-def cmd_view(args: argparse.Namespace) -> int:
-    import mujoco.viewer
+def _report(name: str, out: Path, result) -> int:
+    m = result.metrics
+    status = "ok" if result.exit_code == 0 else ("FAILED" if m["completed"] else "INCOMPLETE")
+    print(f"{name}: {status}  ({out})")
+    for e in m.get("expectations", []):
+        mark = "ok  " if e["ok"] else "FAIL"
+        print(f"  {mark} {e['name']}: {e['value']!r} (expected {e['bound']})")
+    if "error" in m:
+        print(f"  error: {m['error']} (see events.jsonl)")
+    return result.exit_code
 
+
+def _run_folder(args: argparse.Namespace, name: str) -> Path:
+    stamp = datetime.now().strftime("%Y%m%d-%H%M%S")
+    return Path(args.out) if args.out else Path("runs") / f"{name}-{stamp}"
+
+
+def _leave_past_glfw(code: int) -> NoReturn:
+    """Exit with `code` once the viewer is closed and everything is written, without
+    the interpreter's teardown: GLFW's segfaults at times under Xvfb here (exit 139
+    instead of the run's status)."""
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(code)
+
+
+def cmd_view(args: argparse.Namespace) -> int:
     from wheelleg.eval.runner import prepare
+    from wheelleg.viz.viewer import watch
 
     scenario = _load(args.scenario)
     preflight(scenario)
-    from wheelleg.loop import Realtime
-
     loop = prepare(scenario, _seed(args.seed))
-    sim = loop.robot
-    with mujoco.viewer.launch_passive(sim.model, sim.data) as viewer:
+    watch(loop, round(scenario.duration_s / loop.robot.dt_s))
+    _leave_past_glfw(0)
 
-        def show(_loop) -> str | None:
-            if int(sim.time_s * 1000) % 16 == 0:
-                viewer.sync()
-            return None if viewer.is_running() else "viewer closed"
 
-        loop.after_step += [show, Realtime(sim)]
-        loop.run(round(scenario.duration_s / sim.dt_s))
-    return 0
+def cmd_teleop(args: argparse.Namespace) -> int:
+    from wheelleg.eval.runner import run_scenario
+    from wheelleg.operator.teleop import Teleop
+    from wheelleg.viz.viewer import watch
+
+    scenario = _load(args.scenario)
+    preflight(scenario)
+    out = _folder(_run_folder(args, scenario.name), "--out")
+    teleop = Teleop()
+    result = run_scenario(scenario, out, seed=_seed(args.seed),
+                          drive=lambda loop, cycles: watch(loop, cycles, teleop))
+    _leave_past_glfw(_report(scenario.name, out, result))
 
 
 def cmd_campaign(args: argparse.Namespace) -> int:
@@ -387,10 +406,22 @@ def parser() -> argparse.ArgumentParser:
     rp.add_argument("--rtol", default="1e-12", help="relative tolerance (default 1e-12)")
     rp.add_argument("--atol", default="1e-12", help="absolute tolerance (default 1e-12)")
     rp.set_defaults(func=cmd_replay)
-    v = sub.add_parser("view", help="watch a scenario in MuJoCo's viewer")
+    v = sub.add_parser("view", help="watch a scenario in MuJoCo's viewer, in real time "
+                                    "(the window stays open at the end; needs a display)")
     v.add_argument("scenario")
     v.add_argument("--seed", type=int)
     v.set_defaults(func=cmd_view)
+    from wheelleg.operator.teleop import KEY_HELP
+
+    t = sub.add_parser("teleop", help="drive the robot from the keyboard in MuJoCo's viewer "
+                                      "(needs a display); writes a run folder",
+                       description=f"Keys: {KEY_HELP}.")
+    t.add_argument("scenario", nargs="?", default="teleop",
+                   help="built-in name or YAML path (default: teleop, flat ground and a "
+                        "tunnel, 600 s)")
+    t.add_argument("--seed", type=int)
+    t.add_argument("--out", help="run folder (default runs/<scenario>-<timestamp>)")
+    t.set_defaults(func=cmd_teleop)
     c = sub.add_parser("campaign", help="run a scenario many times with randomized "
                                         "perturbations (docs/campaigns.md)")
     c.add_argument("scenario", help="built-in name (see `wheelleg list`) or YAML path")

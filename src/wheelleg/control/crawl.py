@@ -324,6 +324,8 @@ class CrawlController:
         else:
             v = command.v_mps
             kappa = command.yaw_rate_radps / v if abs(v) >= self.config.turn_min_speed_mps else 0.0
+        if command.speed_limit_mps is not None:
+            v = min(v, command.speed_limit_mps)
         limit = 1.0 / self.config.min_radius_m
         return v, min(max(kappa, -limit), limit)
 

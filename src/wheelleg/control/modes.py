@@ -33,7 +33,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from wheelleg.control.autonomy import AutonomyConfig
 from wheelleg.control.balance import BalanceConfig, BalanceController
+from wheelleg.control.ceiling import CeilingConfig
 from wheelleg.control.com_height import ComHeightConfig
 from wheelleg.control.crawl import CrawlConfig, CrawlController
 from wheelleg.control.estimator import Estimator
@@ -72,6 +74,10 @@ class ControllerConfigs:
     """The motion library (crawl to kneel and back)."""
     standup: StandupConfig = field(default_factory=StandupConfig)
     """Standing recovery from kneeling."""
+    autonomy: AutonomyConfig = field(default_factory=AutonomyConfig)
+    """Changing mode by itself (a scenario's `autonomy.enabled`)."""
+    ceiling: CeilingConfig = field(default_factory=CeilingConfig)
+    """The map of the ceiling the autonomy reads."""
 
 
 @dataclass

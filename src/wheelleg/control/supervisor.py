@@ -14,6 +14,7 @@ new request, or a fault, drops it.
 from __future__ import annotations
 
 from math import degrees
+from typing import Protocol
 
 import numpy as np
 
@@ -39,6 +40,15 @@ drive its wheels on the ground until the IMU came back. Statically stable modes 
 with a warning."""
 
 
+class Policy(Protocol):
+    """What the supervisor asks, each cycle, for the command to act on, when the robot
+    changes mode by itself: given the operator's, the observation and the supervisor
+    (its mode, whether that mode is ready, the estimate), the command to carry out."""
+
+    def step(self, observation: Observation, command: OperatorCommand,
+             supervisor: Supervisor) -> OperatorCommand: ...
+
+
 class Supervisor:
     """Chains the mode controllers; `step(observation, command) -> Command`.
 
@@ -52,9 +62,11 @@ class Supervisor:
                  torso_pitch_rad: float, params: RobotParams = DEFAULT,
                  crawl_path: CrawlPath | None = None, events: EventSink | None = None,
                  configs: ControllerConfigs | None = None, start: Pose2D | None = None,
-                 estimator: EstimatorConfig | None = None) -> None:
+                 estimator: EstimatorConfig | None = None,
+                 autonomy: Policy | None = None) -> None:
         """`start`: where the operator puts the robot on the map; `estimator`: the
-        estimator's tuning and the bus timing."""
+        estimator's tuning and the bus timing; `autonomy`: the policy that changes mode
+        by itself (`Supervisor.autonomy`)."""
         if initial_mode not in MODES:
             raise ValueError(f"no controller for initial mode {initial_mode.value!r}")
         self.params = params
@@ -73,14 +85,24 @@ class Supervisor:
         self._pending: tuple[Request, OperatorCommand] | None = None
         """A request asked again once the modes it leads through are done, and its
         command."""
+        self.autonomy = autonomy
+        """The policy that turns the operator's way into setpoints and requests by
+        itself (`control/autonomy.py`), None: the operator's commands go as given."""
+        self.command = OperatorCommand()
+        """The command carried out this cycle: the operator's, or the autonomy's from it."""
+        self.refused: tuple[float, Request, str, str] | None = None
+        """The last request refused: when [s], which, why, and who asked; None: none yet."""
 
     def controller(self, mode: Mode) -> Controller:
         """The controller of `mode` (built now if it was not yet)."""
         return self.modes.controller(mode)
 
-    def _switch(self, t: float, mode: Mode, why: str, kind: str = "mode") -> None:
-        self.events.emit(Event(t, kind, f"{self.mode.value} -> {mode.value}: {why}",
-                               {"from": self.mode.value, "to": mode.value}))
+    def _switch(self, t: float, mode: Mode, why: str, kind: str = "mode",
+                by: str | None = None) -> None:
+        data = {"from": self.mode.value, "to": mode.value}
+        if by is not None:
+            data["by"] = by
+        self.events.emit(Event(t, kind, f"{self.mode.value} -> {mode.value}: {why}", data))
         if kind == "fault" or mode is Mode.SAFE:
             self._pending = None
         self.mode = mode
@@ -88,9 +110,51 @@ class Supervisor:
         self._current = self.modes.controller(mode)
         self._fresh = True
 
-    def _refuse(self, t: float, request: Request, message: str) -> None:
+    def _refuse(self, t: float, request: Request, message: str, by: str) -> None:
+        self.refused = (t, request, message.removeprefix(": ").lstrip(), by)
         self.events.emit(Event(t, "refused", f"{request.value!r} refused{message}",
-                               {"request": request.value, "mode": self.mode.value}))
+                               {"request": request.value, "mode": self.mode.value,
+                                "by": by}))
+
+    @property
+    def ready(self) -> bool:
+        """The current mode's controller has done what it does by itself (kneeling down,
+        a motion) or does not say: the mode takes its next requests now."""
+        return getattr(self._current, "done", True)
+
+    @property
+    def pending(self) -> Request | None:
+        """A request the supervisor will ask again once the modes it leads through are
+        done (`stand` from crawling), None: none."""
+        return None if self._pending is None else self._pending[0]
+
+    def refusal(self, request: Request) -> str | None:
+        """Why the current mode refuses `request` (the table of modes), None: it has a
+        transition for it."""
+        if request is Request.SAFE or request in self._spec.transitions:
+            return None
+        return self._spec.refusals.get(request, "no such transition from here")
+
+    def way_to(self, target: Mode) -> list[Request | None] | None:
+        """The shortest chain of steps through the table of modes from the current mode
+        to `target`: each a request, or None where a mode hands over by itself; [] when
+        there already, None when no chain leads there (`safe` is left out: nothing
+        leaves it)."""
+        paths: dict[Mode, list[Request | None]] = {self.mode: []}
+        frontier = [self.mode]
+        while frontier and target not in paths:
+            nxt = []
+            for mode in frontier:
+                spec = MODES[mode]
+                steps = [(r, tr.to) for r, tr in spec.transitions.items()]
+                if spec.handover is not None:
+                    steps.append((None, spec.handover))
+                for step, to in steps:
+                    if to not in paths and to is not Mode.SAFE:
+                        paths[to] = paths[mode] + [step]
+                        nxt.append(to)
+            frontier = nxt
+        return paths.get(target)
 
     def _goal(self, transition: Transition) -> Mode:
         """The mode a request finally leads to (through a `then`, if it has one)."""
@@ -102,27 +166,28 @@ class Supervisor:
 
     def _request(self, t: float, request: Request, command: OperatorCommand) -> None:
         self._pending = None
+        by = command.requested_by
         if request is Request.SAFE:
-            self._switch(t, Mode.SAFE, "operator requested safe")
+            self._switch(t, Mode.SAFE, f"{by} requested safe", by=by)
             return
         spec = self._spec
         transition = spec.transitions.get(request)
         if transition is None:
             why = spec.refusals.get(request, "no such transition from here")
-            self._refuse(t, request, f" in mode {self.mode.value!r}: {why}")
+            self._refuse(t, request, f" in mode {self.mode.value!r}: {why}", by)
             return
         if transition.until_done is not None and not self._current.done:
-            self._refuse(t, request, f": {transition.until_done}")
+            self._refuse(t, request, f": {transition.until_done}", by)
             return
         # The mode the request leads to may refuse it (its command out of reach, the
         # robot not ready), once it is there for a request that goes through others.
         accept = getattr(self.modes.controller(self._goal(transition)), "accept", None)
         why = None if accept is None else accept(command, ready=transition.then is None)
         if why is not None:
-            self._refuse(t, request, f" in mode {self.mode.value!r}: {why}")
+            self._refuse(t, request, f" in mode {self.mode.value!r}: {why}", by)
             return
         first = f" ({transition.to.value} first)" if transition.then is not None else ""
-        self._switch(t, transition.to, f"operator requested {request.value}{first}")
+        self._switch(t, transition.to, f"{by} requested {request.value}{first}", by=by)
         if transition.then is not None:
             self._pending = (transition.then, command)
 
@@ -152,6 +217,10 @@ class Supervisor:
 
     def step(self, observation: Observation, command: OperatorCommand) -> Command:
         t = observation.time_s
+        if self.autonomy is not None:
+            self.estimator.update(observation)
+            command = self.autonomy.step(observation, command, self)
+        self.command = command
         if command.request is not None:
             self._request(t, command.request, command)
         if observation.imu_age_s > IMU_TIMEOUT_S:

@@ -16,6 +16,17 @@ import numpy as np
 from wheelleg.robot.joints import N_ACTUATED
 
 
+@dataclass(frozen=True)
+class RangeScan:
+    """One scan of a rangefinder (`wheelleg.robot.rangefinders`)."""
+
+    time_s: float
+    """When it was taken, on the controller clock [s]; -inf before the first scan."""
+    ranges_m: np.ndarray
+    """Each beam's reading, in scan order [m], (n,): NaN where the beam found no surface
+    within the part's range."""
+
+
 @dataclass
 class Observation:
     """What the robot's sensors report at one control cycle."""
@@ -43,6 +54,9 @@ class Observation:
     imu_age_s: float = 0.0
     """Age of the IMU reading [s]: 0 when fresh; through a dropout the driver keeps the
     last reading and says how old it is."""
+    range_scans: tuple[RangeScan, ...] = ()
+    """The latest scan of each rangefinder, in the order of the robot's mounts; () on a
+    robot without rangefinders."""
 
 
 @dataclass
@@ -118,6 +132,11 @@ class OperatorCommand:
     """Crawling turn by hip roll beta_1 [rad]; None lets the path follower choose."""
     request: Request | None = None
     """A mode transition request, None for none."""
+    requested_by: str = "operator"
+    """Who asks for `request` (the run log says): 'operator' or 'autonomy'."""
+    speed_limit_mps: float | None = None
+    """Fastest forward speed allowed, whoever sets the speed (the operator's v or a
+    path being followed) [m/s]; None: no limit."""
 
 
 class Controller(Protocol):

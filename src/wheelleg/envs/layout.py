@@ -106,13 +106,18 @@ def _layout(fields: list[tuple[str, tuple[int, ...], str]]) -> Layout:
     return Layout(tuple(slots))
 
 
+NOT_FLAT = ("range_scans",)
+"""`Observation` fields left out of the flat observation: the rangefinders' scans (how
+many there are is the scenario's; the environments' tasks carry none)."""
+
+
 def observation_layout(sample: Observation) -> Layout:
-    """The observation's layout: every `Observation` field in order (shapes those of
-    `sample`, a robot's observation), then the operator's `SETPOINTS`."""
+    """The observation's layout: every `Observation` field in order but `NOT_FLAT`
+    (shapes those of `sample`, a robot's observation), then the operator's `SETPOINTS`."""
     docs = field_docs(Observation)
     command_docs = field_docs(OperatorCommand)
     return _layout([(f.name, np.shape(getattr(sample, f.name)), docs[f.name])
-                    for f in dataclasses.fields(Observation)]
+                    for f in dataclasses.fields(Observation) if f.name not in NOT_FLAT]
                    + [(OPERATOR_PREFIX + name, (), command_docs[name]) for name in SETPOINTS])
 
 

@@ -16,6 +16,7 @@ from typing import Any
 
 import numpy as np
 
+from wheelleg.eval.autonomy_metrics import AUTONOMY_REQUESTS, autonomy_metrics
 from wheelleg.eval.balance_metrics import (
     commands,
     height_metrics,
@@ -58,8 +59,11 @@ MOTION_REQUESTS = {"crawl_to_kneel", "kneel_to_crawl", "stand"}
 """Requests that may play the motion library (`stand` from crawling kneels first)."""
 
 
-def _requests(scenario: Scenario) -> set[str]:
-    return {e.request for e in scenario.operator.timeline}
+def requests_of(scenario: Scenario) -> set[str]:
+    """The requests a run of `scenario` may make: its timeline's, and with the autonomy
+    on, those the autonomy may ask for itself."""
+    timeline = {e.request for e in scenario.operator.timeline}
+    return timeline | set(AUTONOMY_REQUESTS) if scenario.autonomy.enabled else timeline
 
 
 GROUPS = (
@@ -71,9 +75,10 @@ GROUPS = (
     MetricGroup(tunnel_metrics, lambda s: bool(s.world.tunnels)),
     MetricGroup(pose_metrics, lambda s: True),
     MetricGroup(path_metrics, lambda s: crawl_path(s) is not None),
-    MetricGroup(kneel_metrics, lambda s: "kneel" in _requests(s)),
-    MetricGroup(motion_metrics, lambda s: bool(_requests(s) & MOTION_REQUESTS)),
-    MetricGroup(standup_metrics, lambda s: "stand" in _requests(s), reads_events=True),
+    MetricGroup(kneel_metrics, lambda s: "kneel" in requests_of(s)),
+    MetricGroup(motion_metrics, lambda s: bool(requests_of(s) & MOTION_REQUESTS)),
+    MetricGroup(standup_metrics, lambda s: "stand" in requests_of(s), reads_events=True),
+    MetricGroup(autonomy_metrics, lambda s: s.autonomy.enabled, reads_events=True),
 )
 """The scenario-specific metrics; `generic_metrics` and `drive_metrics` are in every run."""
 

@@ -9,7 +9,9 @@ each command it answers with the recorded one: the regression test a controller 
 needs, and the way a log from a real robot would be replayed.
 
 Identical code gives identical commands, bit for bit (Parquet keeps every float64); a
-tolerance (`|a - b| <= atol + rtol |a|`) admits a change of float order.
+tolerance (`|a - b| <= atol + rtol |a|`) admits a change of float order. A run with
+the autonomy on is refused: its decisions stand on the rangefinders' scans (682 readings
+each, ten a second), which the telemetry does not record.
 """
 
 from __future__ import annotations
@@ -124,6 +126,10 @@ def load_recording(run: Path) -> tuple[Scenario, dict[str, np.ndarray]]:
         scenario = load_scenario(run / SCENARIO_FILE).model_copy(update={"name": name})
     except ScenarioError as e:
         raise ReplayError(str(e)) from None
+    if scenario.autonomy.enabled:
+        raise ReplayError(f"{run}: an autonomy run (autonomy.enabled): its decisions stand on "
+                          "the rangefinders' scans, which the telemetry does not record; "
+                          "replay covers the controllers of runs without autonomy")
     try:
         table = pq.read_table(tel_path)
     except Exception as e:  # a damaged dataset: pyarrow's error types vary

@@ -7,6 +7,7 @@ import os
 import shutil
 import time
 import traceback
+from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from math import radians
 from pathlib import Path
@@ -15,7 +16,7 @@ from typing import Any
 import numpy as np
 
 from wheelleg.control.events import Event, EventList, EventSink
-from wheelleg.eval.catalogue import scenario_metrics
+from wheelleg.eval.catalogue import requests_of, scenario_metrics
 from wheelleg.eval.drive_metrics import drive_metrics, rated_torques
 from wheelleg.eval.metrics import generic_metrics, static_support
 from wheelleg.eval.records import SCENARIO_FILE
@@ -86,16 +87,23 @@ def _write_json(path: Path, obj: Any) -> None:
     os.replace(tmp, path)
 
 
+Drive = Callable[[RunLoop, int], int]
+"""Runs a prepared loop for up to so many cycles, returns how many it ran (`RunLoop.run`,
+or a viewer with the operator at the keyboard in its place: `wheelleg teleop`)."""
+
+
 def run_scenario(scenario: Scenario, out_dir: Path, seed: int | None = None,
                  video: bool | VideoOptions = False, realtime: bool = False,
                  plots: bool = True, progress: bool | None = None,
-                 engine: str = "mujoco", telemetry: bool = True) -> RunResult:
+                 engine: str = "mujoco", telemetry: bool = True,
+                 drive: Drive | None = None) -> RunResult:
     """Simulate `scenario` on the physics `engine` (`sim.engines.ENGINES`), write the
     run folder `out_dir`, return the metrics. `video`: also render video.mp4 (`True`:
     with the default `VideoOptions`; MuJoCo only). `progress`: show the run's progress
     on stderr (`loop.Progress`); None: when stderr is a terminal. `telemetry`: False
     writes telemetry.parquet only when the run fails (a campaign's trials: the metrics
-    come from the telemetry in memory)."""
+    come from the telemetry in memory). `drive`: how the loop is run (None:
+    `RunLoop.run`)."""
     if video and engine != "mujoco":
         raise ValueError("--video: rendered by MuJoCo, so with --engine mujoco only")
     seed = scenario.seed if seed is None else seed
@@ -116,7 +124,7 @@ def run_scenario(scenario: Scenario, out_dir: Path, seed: int | None = None,
     tel: dict[str, np.ndarray] = {}
     try:
         tel, out = _simulate(scenario, out_dir, seed, events, video, realtime, progress,
-                             engine, telemetry)
+                             engine, telemetry, drive or RunLoop.run)
         metrics.update(out)
     except Exception as exc:  # a bug must still leave a complete run folder
         events.emit(Event(0.0, "fault", f"run aborted: {type(exc).__name__}: {exc}",
@@ -141,7 +149,7 @@ def write_plots(tel: dict[str, np.ndarray], out: Path, scenario: Scenario) -> No
     from wheelleg.viz.plots import plot_run, plot_support_margin
     from wheelleg.viz.standup_plots import plot_standup
 
-    requests = {e.request for e in scenario.operator.timeline}
+    requests = requests_of(scenario)
     region = stable_region(true_params(scenario)) if "kneel" in requests else None
     path = crawl_path(scenario)
     plot_run(tel, out, scenario, region, rated_torques(tel, scenario),
@@ -171,14 +179,15 @@ def prepare(scenario: Scenario, seed: int | None = None,
 
 def _simulate(scenario: Scenario, out_dir: Path, seed: int, events: EventLog,
               video: bool | VideoOptions, realtime: bool, progress: bool | None,
-              engine: str, stream: bool) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+              engine: str, stream: bool, drive: Drive) -> tuple[dict[str, np.ndarray],
+                                                                dict[str, Any]]:
     """The telemetry's columns and the metrics of the run. Not `stream`ing, the
     telemetry is written only if the run fails (or raises)."""
     loop = prepare(scenario, seed, events, engine)
     telemetry = TelemetryWriter(out_dir / "telemetry.parquet", loop.robot.truth(), stream)
     success = False
     try:
-        tel, out = _run(scenario, out_dir, loop, telemetry, video, realtime, progress)
+        tel, out = _run(scenario, out_dir, loop, telemetry, video, realtime, progress, drive)
         success = out["success"]
     finally:
         telemetry.close()
@@ -188,7 +197,7 @@ def _simulate(scenario: Scenario, out_dir: Path, seed: int, events: EventLog,
 
 
 def _run(scenario: Scenario, out_dir: Path, loop: RunLoop, telemetry: TelemetryWriter,
-         video: bool | VideoOptions, realtime: bool, progress: bool | None
+         video: bool | VideoOptions, realtime: bool, progress: bool | None, drive: Drive
          ) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
     sim = loop.robot
     loop.after_command.append(telemetry.capture)
@@ -207,7 +216,7 @@ def _run(scenario: Scenario, out_dir: Path, loop: RunLoop, telemetry: TelemetryW
     try:
         with stop_on_signals() as stop:
             loop.after_step.append(stop)
-            done = loop.run(n_steps)
+            done = drive(loop, n_steps)
     finally:
         shown.close()
     if recorder is not None:

@@ -10,6 +10,7 @@ from math import radians
 
 import numpy as np
 
+from wheelleg.control.autonomy import Autonomy
 from wheelleg.control.estimator import EstimatorConfig
 from wheelleg.control.events import EventSink
 from wheelleg.control.pose import Pose2D
@@ -32,11 +33,17 @@ def supervisor(scenario: Scenario, events: EventSink,
                start: tuple[np.ndarray, float] | None = None) -> Supervisor:
     """The supervisor of `scenario` (`start`: its `start_posture`, computed when None),
     in its start mode and pose, with its tuning, its crawl path, where it starts on the
-    map and the bus's command latency: all that the controllers know of the scenario."""
+    map, the bus's command latency and, when the scenario says so, the autonomy reading
+    its rangefinders: all that the controllers know of the scenario."""
     q0, pitch0 = start_posture(scenario) if start is None else start
     init = scenario.robot.initial
-    return Supervisor(Mode(init.mode), init.pose, q0, pitch0, crawl_path=crawl_path(scenario),
-                      events=events, configs=configs(scenario.controllers),
-                      start=Pose2D(init.x_m, init.y_m, radians(init.yaw_deg)),
-                      estimator=EstimatorConfig(
-                          command_latency_s=scenario.sensors.command_latency_ms * 1e-3))
+    tuning = configs(scenario.controllers)
+    out = Supervisor(Mode(init.mode), init.pose, q0, pitch0, crawl_path=crawl_path(scenario),
+                     events=events, configs=tuning,
+                     start=Pose2D(init.x_m, init.y_m, radians(init.yaw_deg)),
+                     estimator=EstimatorConfig(
+                         command_latency_s=scenario.sensors.command_latency_ms * 1e-3))
+    if scenario.autonomy.enabled:
+        out.autonomy = Autonomy(scenario.sensors.mounts(), out.dynamics, events,
+                                tuning.autonomy, tuning.ceiling)
+    return out

@@ -39,6 +39,16 @@ def liftoff_times(events_path: Path) -> list[float]:
     return times
 
 
+def autonomy_requests(events_path: Path, request: Request) -> list[float]:
+    """When the autonomy asked for `request` [s] (its events), from the event log."""
+    times = []
+    for line in events_path.read_text(encoding="utf-8").splitlines():
+        event = json.loads(line)
+        if event["kind"] == "autonomy" and event["data"].get("request") == request.value:
+            times.append(float(event["t_s"]))
+    return times
+
+
 def qp_statistics(events_path: Path) -> dict[str, Any]:
     """The stand-up QP's solve times [us] and failed solves, from the controller's
     summaries in the event log (one per stand-up): the worst p50 and p99 over them,
@@ -65,7 +75,8 @@ def standup_metrics(tel: dict[str, np.ndarray], scenario, events_path: Path) -> 
     - `handoff_com_x_m`, `handoff_vx_mps`, `handoff_pitch_rate_radps`: the CoM x and its
       velocity in Sigma_w and the CoM tilt rate at the first hand-over to balance [m],
       [m/s], [rad/s] (None without one);
-    - `time_to_balance_s`: from the first `stand` request to that hand-over [s];
+    - `time_to_balance_s`: from the first `stand` request (the operator's or the
+      autonomy's) to that hand-over [s];
     - `distance_after_standup_m`: the path the axle midpoint rolled from that hand-over
       to the run's end [m] (0 without a hand-over);
     - `liftoff_com_x_m`: the CoM x when the knees first left the ground in a stand-up [m];
@@ -99,6 +110,7 @@ def standup_metrics(tel: dict[str, np.ndarray], scenario, events_path: Path) -> 
             out["handoff_vx_mps"] = float(tel["com_vx_mps"][b])
             out["handoff_pitch_rate_radps"] = float(tel["theta_dot_radps"][b])
             asked = [e.t_s for e in scenario.operator.timeline if e.request == Request.STAND.value]
+            asked += autonomy_requests(events_path, Request.STAND)
             out["time_to_balance_s"] = float(t[b] - min(asked)) if asked else None
             path = np.column_stack((tel["axle_x_m"][b:], tel["axle_y_m"][b:]))
             out["distance_after_standup_m"] = float(np.linalg.norm(np.diff(path, axis=0),

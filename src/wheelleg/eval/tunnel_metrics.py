@@ -41,9 +41,11 @@ def laterally_symmetric(scenario: Scenario) -> bool:
             and scenario.robot.perturbation.com_offset_m[1] == 0.0)
 
 
-@declares("passed", "tunnel_contacts", "min_clearance_m", "lateral_error_max_m", "time_s")
+@declares("passed", "tunnels_passed", "tunnel_contacts", "min_clearance_m",
+          "lateral_error_max_m", "time_s")
 def tunnel_metrics(tel: dict[str, np.ndarray], scenario: Scenario) -> dict[str, Any]:
-    """`passed` (the whole robot beyond the exit of the last tunnel), `tunnel_contacts`
+    """`passed` (the whole robot beyond the exit of the last tunnel), `tunnels_passed`
+    (how many tunnels the whole robot came out of after entering), `tunnel_contacts`
     (contact episodes of any robot geom with a tunnel, `episodes`), `min_clearance_m`
     (least gap between the robot's highest point and the ceiling of a tunnel under way
     [m]), `lateral_error_max_m` (largest distance of the body CoM from the centreline
@@ -53,8 +55,10 @@ def tunnel_metrics(tel: dict[str, np.ndarray], scenario: Scenario) -> dict[str, 
     tunnels = scenario.world.tunnels
     t = tel["time_s"]
     com = np.column_stack((tel["com_world_x_m"], tel["com_world_y_m"]))
-    gaps, lateral = [], []
+    gaps, lateral, passed = [], [], 0
     for k, tunnel in enumerate(tunnels):
+        came_in = np.flatnonzero(tel[f"tunnel{k}_entered_m"] > 0.0)
+        passed += bool(came_in.size and (tel[f"tunnel{k}_exited_m"][came_in[0]:] > 0.0).any())
         under = (tel[f"tunnel{k}_entered_m"] > 0.0) & (tel[f"tunnel{k}_exited_m"] <= 0.0)
         if under.any():
             gaps.append(float((tunnel.clearance_m - tel["robot_top_z_m"][under]).min()))
@@ -70,6 +74,7 @@ def tunnel_metrics(tel: dict[str, np.ndarray], scenario: Scenario) -> dict[str, 
     out = out[out > entered[0]] if entered.size else out[:0]
     return {
         "passed": bool(out.size),
+        "tunnels_passed": passed,
         "tunnel_contacts": episodes(tel["contacts_tunnel"] > 0, t),
         "min_clearance_m": min(gaps, default=float("nan")),
         "lateral_error_max_m": None if laterally_symmetric(scenario)

@@ -1,2 +1,3 @@
 """The operator: who gives the robot its setpoints and mode requests (a scripted
-timeline now; teleop and autonomy later), seen by the run loop through `at(t_s)`."""
+timeline, the keyboard; the autonomy sits behind either, in the supervisor), seen by the
+run loop through `at(t_s)`."""

@@ -29,12 +29,22 @@ from pydantic import (
 from wheelleg.control.modes import ANY_POSE, MODES
 from wheelleg.control.types import Request as ControlRequest
 from wheelleg.robot.joints import ACTUATED
+from wheelleg.robot.rangefinders import (
+    HEAD_BORESIGHT_DEG,
+    PARTS,
+    RangefinderMount,
+    head_mount_m,
+    mount_problem,
+)
 from wheelleg.robot.tree import build_tree
 from wheelleg.scenarios.controllers import CONFIGS, configs, keys_model
 from wheelleg.scenarios.geometry import centreline
 
-ROBOT_BODIES: tuple[str, ...] = tuple(b.name for b in build_tree().bodies if b.inertial.mass_kg > 0)
+_TREE = build_tree()
+ROBOT_BODIES: tuple[str, ...] = tuple(b.name for b in _TREE.bodies if b.inertial.mass_kg > 0)
 """Bodies a push may act on: the robot's links with mass (massless frames excluded)."""
+SHAPED_BODIES: tuple[str, ...] = tuple(b.name for b in _TREE.bodies if b.shapes)
+"""Bodies a sensor may be fixed to: the robot's links with a surface."""
 
 Mode = Literal[tuple(m.value for m, spec in MODES.items() if spec.start_poses)]
 """Controller the robot starts in (the table of modes' rows with start poses): zero
@@ -336,6 +346,46 @@ class Robot(StrictModel):
 # --- sensors -----------------------------------------------------------------------
 
 
+class Rangefinder(StrictModel):
+    """A scanning rangefinder (`wheelleg.robot.rangefinders`), its scan plane its body's
+    x-z plane, its readings with the part's noise, range and scan rate."""
+
+    part: Literal[tuple(PARTS)] = Field("urg_04lx", description="The part, one of PARTS.")
+    body: str = Field("torso", description="Robot body it is fixed to, one of SHAPED_BODIES.")
+    boresight_deg: float = Field(
+        HEAD_BORESIGHT_DEG, ge=-180.0, le=180.0,
+        description="Direction of the fan's centre, from the body's z axis toward its x "
+        "axis [deg].")
+    pos_m: Vec3 | None = Field(
+        None, description="Optical centre in the body frame; None: on the head, along the "
+        "boresight (body torso only) [m].")
+
+    @field_validator("body")
+    @classmethod
+    def _robot_body(cls, body: str) -> str:
+        if body not in SHAPED_BODIES:
+            raise KeyPathError((), f"must be a robot body ({', '.join(SHAPED_BODIES)}), "
+                                   f"got {body!r}")
+        return body
+
+    @model_validator(mode="after")
+    def _mounted(self) -> Rangefinder:
+        if self.pos_m is None:
+            if self.body != "torso":
+                raise KeyPathError(("pos_m",), "missing required key (the default is on the "
+                                               "head, for body torso)")
+            return self
+        problem = mount_problem(_TREE, self.body, self.pos_m)
+        if problem is not None:
+            raise KeyPathError(("pos_m",), problem)
+        return self
+
+    def mount(self) -> RangefinderMount:
+        """The mount the simulation and the controllers use."""
+        pos = self.pos_m if self.pos_m is not None else head_mount_m(self.boresight_deg)
+        return RangefinderMount(PARTS[self.part], self.body, tuple(pos), self.boresight_deg)
+
+
 MAX_LATENCY_MS = 50
 """Longest observation latency a scenario may ask for [ms]: the estimator predicts over
 the delay from its model, and beyond some 40 ms the balance loop's margin is gone
@@ -370,6 +420,9 @@ class Sensors(StrictModel):
     noise_scale: float = Field(
         1.0, ge=0.0, le=10.0,
         description="Factor on every noise density of the parts (realistic only) [-].")
+    rangefinders: list[Rangefinder] = Field(
+        default_factory=list, description="Scanning rangefinders on the robot; none by default."
+    )
 
     @field_validator("gyro_bias_radps")
     @classmethod
@@ -389,6 +442,10 @@ class Sensors(StrictModel):
             raise KeyPathError(("noise_scale",), "only for model realistic (ideal sensors "
                                                  "have no noise)")
         return self
+
+    def mounts(self) -> tuple[RangefinderMount, ...]:
+        """The rangefinders' mounts, as the simulation and the controllers use them."""
+        return tuple(r.mount() for r in self.rangefinders)
 
 
 # --- operator ----------------------------------------------------------------------
@@ -592,18 +649,11 @@ class Disturbances(StrictModel):
 
 
 class Autonomy(StrictModel):
-    """Whether the supervisor switches modes from perception on its own: not built yet
-    (issue 17), so only `false` is taken; `true` is refused rather than ignored."""
+    """Whether the supervisor switches modes from perception on its own
+    (`control/autonomy.py`: kneel, crawl and stand up again for the ceiling its
+    rangefinders see)."""
 
     enabled: bool = Field(False, description="The supervisor switches modes by itself.")
-
-    @field_validator("enabled")
-    @classmethod
-    def _not_built(cls, enabled: bool) -> bool:
-        if enabled:
-            raise KeyPathError((), "not built yet: the supervisor does not switch modes on "
-                                   "its own; give the mode requests in operator.timeline")
-        return enabled
 
 
 # --- expectations ------------------------------------------------------------------
@@ -764,6 +814,10 @@ class Scenario(StrictModel):
                         ("disturbances", key, i, "t_s"),
                         f"must be at most duration_s ({self.duration_s:g}), got {item.t_s:g}",
                     )
+        if self.autonomy.enabled and not self.sensors.rangefinders:
+            raise KeyPathError(("sensors", "rangefinders"),
+                               "autonomy.enabled needs a rangefinder to see the way, e.g. "
+                               "[{part: urg_04lx}] (on the head)")
         path = self.operator.path
         n_tunnels = len(self.world.tunnels)
         if path is not None and path.follow_tunnel is not None and path.follow_tunnel >= n_tunnels:

@@ -10,8 +10,8 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
+from wheelleg.robot.shapes import ShapeSet
 from wheelleg.robot.tree import ROOT
-from wheelleg.sim.reach import ShapeSet
 
 KNEE_FORCE = "knee_force"
 """Net force of each knee pad on the floor, world frame (3 values per pad)."""

@@ -45,12 +45,12 @@ from wheelleg.robot.rotations import (
     xyzw,
     yaw_quat,
 )
+from wheelleg.robot.shapes import GEOM_ROW, ShapeSet
 from wheelleg.robot.tree import IMU_SITE, ROOT, RobotTree, build_tree
 from wheelleg.robot.urdf import urdf_string
 from wheelleg.scenarios.geometry import world_boxes
 from wheelleg.scenarios.schema import Scenario
 from wheelleg.sim.drives import Drives
-from wheelleg.sim.reach import GEOM_ROW, ShapeSet
 from wheelleg.sim.sensing import RAW, RAW_SIZE, SensorModel
 from wheelleg.sim.truth import CHUNK_ROWS, Truth, true_params
 from wheelleg.sim.truth_columns import (
@@ -107,6 +107,9 @@ def check_scenario(scenario: Scenario) -> str | None:
     if scenario.disturbances.faults:
         return ("disturbances.faults: injected faults run on the MuJoCo engine only (a "
                 "seized joint is a MuJoCo equality constraint)")
+    if scenario.sensors.rangefinders:
+        return ("sensors.rangefinders: the rangefinders (and the autonomy that reads them) "
+                "are simulated on the MuJoCo engine only")
     return None
 
 

@@ -7,14 +7,20 @@ encoders, the bus's latency) and packs the `Observation`; it also carries the co
 back over the bus. So the sensors are the same whatever engine computed the readings:
 only the vector comes from the engine. The vector's attitude slot is the engine's true
 frame quaternion, kept for the truth: it never reaches an `Observation`.
+The rangefinders likewise (`ScanModel`): the engine casts the beams when a scan is due
+and gives the true distances; the part's noise, resolution and range are added here
+(exact distances with ideal sensors).
 """
 
 from __future__ import annotations
 
+from math import inf
+
 import numpy as np
 
-from wheelleg.control.types import Command, Observation
+from wheelleg.control.types import Command, Observation, RangeScan
 from wheelleg.robot.joints import N_ACTUATED
+from wheelleg.robot.rangefinders import RangefinderMount
 from wheelleg.scenarios.schema import Sensors
 from wheelleg.sim.sensors import BMI088, ENCODER_17BIT, CommandBus, Delay, Encoders, Imu
 
@@ -53,17 +59,62 @@ class SensorModel:
         self._readings = Delay(cfg.latency_ms)
         self._commands = CommandBus(cfg.command_latency_ms)
 
-    def observe(self, raw: np.ndarray, time_s: float) -> Observation:
+    def observe(self, raw: np.ndarray, time_s: float,
+                scans: tuple[RangeScan, ...] = ()) -> Observation:
         """The observation at `time_s` [s] from this cycle's raw readings `raw` (`RAW`
-        layout; may be a view of the engine's own buffer: it is not written into)."""
+        layout; may be a view of the engine's own buffer: it is not written into), with
+        the rangefinders' latest `scans` (`ScanModel.scans`)."""
         raw = self._readings.push(raw)
         gyro, acc = self.imu.read(raw[RAW["imu_gyro"]], raw[RAW["imu_accel"]])
         q, dq = self.encoders.read(raw[RAW["q"]], raw[RAW["dq"]])
         ft = raw[RAW["ankle_ft"]].reshape(2, 2, 3).copy()
         return Observation(time_s=time_s, imu_gyro_radps=gyro, imu_accel_mps2=acc,
                            q=q, dq=dq, ankle_force_n=ft[:, 0], ankle_torque_nm=ft[:, 1],
-                           latency_s=self.latency_s)
+                           latency_s=self.latency_s, range_scans=scans)
 
     def send(self, cmd: Command) -> Command:
         """Send `cmd` over the bus; return the command the drives act on now."""
         return self._commands.send(cmd)
+
+
+SCAN_TIME_TOL_S = 1e-9
+"""Slack on a scan's due time [s]: an engine's clock sums its steps."""
+
+
+class ScanModel:
+    """The rangefinders' scans: when each is due (every `scan_period_s` of its part), and
+    the readings from the true distances the engine casts, with the part's noise (its
+    datasheet's, `RangefinderPart.sigma_m`, times `noise_scale`), resolution and
+    readable range: NaN where a beam found nothing within it. `ideal`: the exact
+    distance within the readable range, no noise, no rounding."""
+
+    def __init__(self, mounts: tuple[RangefinderMount, ...], rng: np.random.Generator,
+                 ideal: bool = False, noise_scale: float = 1.0) -> None:
+        self.mounts = mounts
+        self.rng = rng
+        self.ideal = ideal
+        self.noise_scale = noise_scale
+        self._next_s = [0.0] * len(mounts)
+        self.scans: tuple[RangeScan, ...] = tuple(
+            RangeScan(-inf, np.full(m.part.beams, np.nan)) for m in mounts)
+        """The latest scan of each rangefinder, in the order of `mounts`."""
+
+    def due(self, time_s: float) -> list[int]:
+        """The rangefinders whose scan is due at `time_s` [s] (the engine casts their
+        beams and hands the distances to `take`)."""
+        return [k for k, t in enumerate(self._next_s) if time_s + SCAN_TIME_TOL_S >= t]
+
+    def take(self, k: int, time_s: float, true_m: np.ndarray) -> None:
+        """Rangefinder `k`'s scan at `time_s` [s] from the true distance along each beam
+        `true_m` [m] (NaN: no surface along it)."""
+        part = self.mounts[k].part
+        r = true_m
+        if not self.ideal:
+            sigma = self.noise_scale * part.sigma_m(np.nan_to_num(true_m))
+            r = r + sigma * self.rng.standard_normal(part.beams)
+            r = np.round(r / part.resolution_m) * part.resolution_m
+        r = np.where((r >= part.min_range_m) & (r <= part.max_range_m), r, np.nan)
+        self._next_s[k] += part.scan_period_s
+        scans = list(self.scans)
+        scans[k] = RangeScan(float(time_s), r)
+        self.scans = tuple(scans)

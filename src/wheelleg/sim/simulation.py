@@ -19,6 +19,7 @@ from wheelleg.interface import Robot, RobotStopped
 from wheelleg.robot.joints import ACTUATED, N_ACTUATED
 from wheelleg.robot.mjcf import IMU_ACCEL, IMU_GYRO, IMU_QUAT, robot_spec
 from wheelleg.robot.params import DEFAULT, RobotParams
+from wheelleg.robot.rangefinders import with_housings
 from wheelleg.robot.rotations import pitch_quat, quat_multiply, yaw_quat
 from wheelleg.robot.tree import IMU_SITE, build_tree
 from wheelleg.scenarios.schema import Scenario
@@ -26,7 +27,8 @@ from wheelleg.sim.drives import Drives
 from wheelleg.sim.faults import FaultInjector, add_joint_locks
 from wheelleg.sim.mujoco_truth import MujocoTruth
 from wheelleg.sim.probes import KNEE_FORCE, TouchWatch
-from wheelleg.sim.sensing import RAW, RAW_SIZE, SensorModel
+from wheelleg.sim.rangefinders import MujocoRays
+from wheelleg.sim.sensing import RAW, RAW_SIZE, ScanModel, SensorModel
 from wheelleg.sim.truth import Truth, true_params
 from wheelleg.sim.truth_columns import BODY, FLOOR_HIT, KNEE, TUNNEL
 from wheelleg.sim.world import build_world, tunnel_body_name
@@ -43,7 +45,8 @@ class Simulation(Robot):
         self.events = EventList() if events is None else events
         self.params = true_params(scenario, nominal)
         self.rng = np.random.default_rng(scenario.seed if seed is None else seed)
-        tree = build_tree(self.params)
+        self.rangefinder_mounts = scenario.sensors.mounts()
+        tree = with_housings(build_tree(self.params), self.rangefinder_mounts)
         spec = robot_spec(self.params, tree)
         torso = spec.body("torso")
         torso.ipos = np.asarray(torso.ipos) + np.asarray(scenario.robot.perturbation.com_offset_m)
@@ -107,6 +110,13 @@ class Simulation(Robot):
         # None without faults: then the loop pays one `if` in observe and one in apply.
         self.faults = FaultInjector(faults, m, self.data, self.qadr, self.dt_s,
                                     self.rng.spawn(1)[0], self.events) if faults else None
+        # Spawned after the faults' stream, so that adding rangefinders leaves the rest
+        # of a scenario's random draws as they were.
+        mounts = self.rangefinder_mounts
+        self.rays = MujocoRays(m, mounts) if mounts else None
+        cfg = scenario.sensors
+        self.scans = ScanModel(mounts, self.rng.spawn(1)[0] if mounts else self.rng,
+                               ideal=cfg.model == "ideal", noise_scale=cfg.noise_scale)
 
     # -- set-up ---------------------------------------------------------------------
 
@@ -138,6 +148,7 @@ class Simulation(Robot):
             low = min(low, bottom)
         d.qpos[2] = -low
         mujoco.mj_forward(m, d)
+        self._scan()
 
     # -- the loop -------------------------------------------------------------------
 
@@ -148,7 +159,8 @@ class Simulation(Robot):
 
     def observe(self) -> Observation:
         """What the controller sees this cycle (noisy, biased, delayed)."""
-        obs = self.sensors.observe(self.data.sensordata[:RAW_SIZE], self.data.time)
+        obs = self.sensors.observe(self.data.sensordata[:RAW_SIZE], self.data.time,
+                                   self.scans.scans)
         if self.faults is not None:
             self.faults.observe(obs)
         return obs
@@ -179,6 +191,8 @@ class Simulation(Robot):
             self._apply_pushes()
         mujoco.mj_step2(m, d)
         mujoco.mj_step1(m, d)
+        if self.rays is not None:
+            self._scan()
         for part, other, (x, y, z) in self.touches.started(d):
             self.events.emit(Event(d.time, "contact", f"{part} touches {other} at "
                                    f"({x:.3f}, {y:.3f}, {z:.3f}) m",
@@ -189,6 +203,11 @@ class Simulation(Robot):
         if self.diverged:
             raise RobotStopped("simulation diverged: MuJoCo reset an unsound state; the run "
                                "stops here")
+
+    def _scan(self) -> None:
+        """Take the rangefinders' scans that are due now."""
+        for k in self.scans.due(self.data.time):
+            self.scans.take(k, self.data.time, self.rays.cast(k, self.data))
 
     @property
     def diverged(self) -> bool:

@@ -16,8 +16,9 @@ import numpy as np
 from wheelleg.robot.joints import ACTUATED
 from wheelleg.robot.params import RobotParams
 from wheelleg.robot.rotations import quat_to_rpy
+from wheelleg.robot.shapes import GEOM_ROW, ShapeSet
 from wheelleg.robot.tree import ROOT
-from wheelleg.sim.reach import GEOM_ROW, ShapeSet, probe_columns
+from wheelleg.sim.reach import probe_columns
 
 BODY = "body"
 """Contact group: robot shapes that should touch nothing (torso, head, limbs)."""

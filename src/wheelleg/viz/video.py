@@ -87,6 +87,35 @@ def parse_size(text: str) -> tuple[int, int]:
     return int(w), int(h)
 
 
+class Follow:
+    """Aims a camera at the robot's CoM from a `CameraView`'s direction off its heading,
+    the heading followed through a lag of `HEADING_TIME_CONSTANT_S`."""
+
+    def __init__(self, model: mujoco.MjModel, view: CameraView) -> None:
+        self.view = view
+        self.root = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, ROOT)
+        self.wheels = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, f"{s}_wheel")
+                       for s in ("left", "right")]
+        self._heading: float | None = None
+
+    def aim(self, cam: mujoco.MjvCamera, data: mujoco.MjData, dt_s: float) -> None:
+        """Aim `cam` at the robot in `data`, `dt_s` [s] after the last aim."""
+        left, right = data.xpos[self.wheels[0]], data.xpos[self.wheels[1]]
+        axle = left - right
+        heading = atan2(-axle[0], axle[1])
+        if self._heading is None:
+            self._heading = heading
+        else:
+            lag = 1.0 - exp(-dt_s / HEADING_TIME_CONSTANT_S)
+            turn = (heading - self._heading + np.pi) % (2 * np.pi) - np.pi
+            self._heading += lag * turn
+        view = self.view
+        cam.lookat[:] = data.subtree_com[self.root]
+        cam.distance = view.distance_m
+        cam.azimuth = degrees(self._heading) + view.azimuth_deg
+        cam.elevation = view.elevation_deg
+
+
 class VideoRecorder:
     """Renders the run every 1/fps s of simulated time into an MP4."""
 
@@ -103,12 +132,9 @@ class VideoRecorder:
             flags = self.renderer.scene.flags
             for flag in (mujoco.mjtRndFlag.mjRND_SHADOW, mujoco.mjtRndFlag.mjRND_REFLECTION):
                 flags[flag] = 0
-        self.view = CAMERAS[o.camera]
         self.camera = mujoco.MjvCamera()
         self.camera.type = mujoco.mjtCamera.mjCAMERA_FREE
-        self.root = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, ROOT)
-        self.wheels = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, f"{s}_wheel")
-                       for s in ("left", "right")]
+        self.follow = Follow(model, CAMERAS[o.camera])
         # x264's `veryfast` preset: half the encoder's CPU of its default, files as small.
         self.writer = imageio.get_writer(path, fps=o.fps, codec="libx264", quality=7,
                                          macro_block_size=8,
@@ -120,25 +146,7 @@ class VideoRecorder:
         self.bar = tqdm(total=total, desc="video", unit="frame", disable=not show,
                         leave=False)
         self._next_t = 0.0
-        self._heading: float | None = None
         self.frames = 0
-
-    def _aim(self, data: mujoco.MjData) -> None:
-        """Point the camera at the CoM from the view's direction off the heading."""
-        left, right = data.xpos[self.wheels[0]], data.xpos[self.wheels[1]]
-        axle = left - right
-        heading = atan2(-axle[0], axle[1])
-        if self._heading is None:
-            self._heading = heading
-        else:
-            lag = 1.0 - exp(-1.0 / (self.options.fps * HEADING_TIME_CONSTANT_S))
-            turn = (heading - self._heading + np.pi) % (2 * np.pi) - np.pi
-            self._heading += lag * turn
-        cam, view = self.camera, self.view
-        cam.lookat[:] = data.subtree_com[self.root]
-        cam.distance = view.distance_m
-        cam.azimuth = degrees(self._heading) + view.azimuth_deg
-        cam.elevation = view.elevation_deg
 
     def _overlay(self, frame: np.ndarray, time_s: float, mode: str) -> None:
         """White text on a black box, drawn into the frame's top left corner."""
@@ -157,7 +165,7 @@ class VideoRecorder:
         if data.time + 1e-9 < self._next_t:
             return
         self._next_t += 1.0 / self.options.fps
-        self._aim(data)
+        self.follow.aim(self.camera, data, 1.0 / self.options.fps)
         self.renderer.update_scene(data, camera=self.camera)
         frame = self.renderer.render()
         if self.options.overlay:
