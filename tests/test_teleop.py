@@ -134,6 +134,7 @@ def test_viewer_drives_the_robot_from_keys_and_ends_the_run(tmp_path):
     assert out["done"] == 3000
     # On screen at the end: the mode, the speeds, the refused request with its reason.
     labels = out["labels"]
+    assert out["frames"] > 0
     assert "mode balance" in labels[0] and labels[1].startswith("commanded v +0.00")
     assert labels[2].startswith("measured v ")
     assert "'crawl' refused in mode 'balance': kneel first" in labels[3]

@@ -1,6 +1,6 @@
 """Drive the robot through the live viewer (`viz.viewer.watch`) in a real window, the
-keys given through the callback the viewer is handed, from another thread as the
-viewer's would come; prints what happened as JSON. Run under a display (Xvfb) by
+keys given through the callback the viewer's window is handed (from another thread:
+the test's keyboard); prints what happened as JSON. Run under a display (Xvfb) by
 tests/test_teleop.py."""
 
 from __future__ import annotations
@@ -10,13 +10,11 @@ import os
 import threading
 import time
 
-import mujoco.viewer
-
 from wheelleg.control.estimator import IDX
 from wheelleg.eval.runner import prepare
 from wheelleg.operator.teleop import Teleop
 from wheelleg.scenarios.schema import Scenario
-from wheelleg.viz.viewer import watch
+from wheelleg.viz.viewer import Window, watch
 
 scenario = Scenario.model_validate({
     "description": "viewer test", "duration_s": 3.0,
@@ -28,7 +26,7 @@ handed = {}
 
 def launch(*args, **kwargs):
     handed["key"] = kwargs["key_callback"]
-    handed["viewer"] = mujoco.viewer.launch_passive(*args, **kwargs)
+    handed["viewer"] = Window(*args, **kwargs)
     return handed["viewer"]
 
 
@@ -57,9 +55,9 @@ t0 = time.perf_counter()
 done = watch(loop, round(scenario.duration_s / sim.dt_s), Teleop(), launch=launch,
              keep_open=False)
 wall = time.perf_counter() - t0
-scene = handed["viewer"].user_scn
 print(json.dumps({"done": done, "wall_s": wall, "trace": trace[::10],
-                  "labels": [scene.geoms[k].label for k in range(scene.ngeom)]}), flush=True)
+                  "frames": handed["viewer"].frames, "labels": handed["viewer"].lines}),
+      flush=True)
 # GLFW's teardown at interpreter exit segfaults at times under Xvfb here (after the
 # window has closed and everything is written): leave without it.
 os._exit(0)

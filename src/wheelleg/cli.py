@@ -406,14 +406,14 @@ def parser() -> argparse.ArgumentParser:
     rp.add_argument("--rtol", default="1e-12", help="relative tolerance (default 1e-12)")
     rp.add_argument("--atol", default="1e-12", help="absolute tolerance (default 1e-12)")
     rp.set_defaults(func=cmd_replay)
-    v = sub.add_parser("view", help="watch a scenario in MuJoCo's viewer, in real time "
+    v = sub.add_parser("view", help="watch a scenario in the live viewer, in real time "
                                     "(the window stays open at the end; needs a display)")
     v.add_argument("scenario")
     v.add_argument("--seed", type=int)
     v.set_defaults(func=cmd_view)
     from wheelleg.operator.teleop import KEY_HELP
 
-    t = sub.add_parser("teleop", help="drive the robot from the keyboard in MuJoCo's viewer "
+    t = sub.add_parser("teleop", help="drive the robot from the keyboard in the live viewer "
                                       "(needs a display); writes a run folder",
                        description=f"Keys: {KEY_HELP}.")
     t.add_argument("scenario", nargs="?", default="teleop",

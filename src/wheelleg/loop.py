@@ -96,16 +96,25 @@ class RunLoop:
 
 class Realtime:
     """An `after_step` hook that holds the loop to the robot's clock (a simulation
-    would run faster than real time)."""
+    would run faster than real time). A loop that falls behind runs as fast as it can
+    to catch up, but never owes more than `max_lag_s` [s] (inf: all of it): a longer
+    stall (a slow frame, a host busy with other jobs) is let go, not made up in a burst."""
 
-    def __init__(self, robot: Robot) -> None:
+    def __init__(self, robot: Robot, max_lag_s: float = float("inf")) -> None:
         self.robot = robot
+        self.max_lag_s = max_lag_s
         self._t0 = time.perf_counter() - robot.time_s
 
+    def behind_s(self) -> float:
+        """How far the robot's clock is behind the wall clock now [s] (< 0: ahead)."""
+        return time.perf_counter() - self._t0 - self.robot.time_s
+
     def __call__(self, loop: RunLoop) -> None:
-        ahead = self.robot.time_s - (time.perf_counter() - self._t0)
-        if ahead > 0:
-            time.sleep(ahead)
+        behind = self.behind_s()
+        if behind < 0:
+            time.sleep(-behind)
+        elif behind > self.max_lag_s:
+            self._t0 += behind - self.max_lag_s
 
 
 class Progress:
