@@ -63,8 +63,7 @@ def block(seconds: float, viewer: bool) -> tuple[float, np.ndarray, np.ndarray, 
 def window_factors(wall: np.ndarray, robot: np.ndarray, window_s: float) -> np.ndarray:
     """Robot time over wall time in consecutive windows of `window_s` [s] of wall time."""
     edges = np.arange(wall[0], wall[-1], window_s)
-    idx = np.searchsorted(wall, edges)
-    return np.diff(robot[idx]) / np.diff(wall[idx])
+    return np.diff(np.interp(edges, wall, robot)) / window_s
 
 
 def main() -> None:
