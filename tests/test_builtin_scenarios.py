@@ -93,12 +93,15 @@ def test_tunnels_auto_crawls_through_two_stands_up_between_and_stops_before_the_
     assert 0.0 < m["stopped_before_m"] < 1.0
     tel = read_telemetry(tmp_path / "telemetry.parquet")
     assert (tel["tunnel2_entered_m"] < 0.0).all()
-    # The torso went lower for the 0.43 m tunnel than for the 0.50 m one, and cleared both.
+    # The torso went lower for the 0.43 m tunnel than for the 0.50 m one (commanded 0.323
+    # against 0.35 m from the undersides measured; the 90th percentile of the top leaves
+    # out the last tenth, where the torso rises again as the robot comes out), and
+    # cleared both.
     tops = []
     for k, clearance in ((0, 0.50), (1, 0.43)):
         under = (tel[f"tunnel{k}_entered_m"] > 0.0) & (tel[f"tunnel{k}_exited_m"] <= 0.0)
-        tops.append(tel["robot_top_z_m"][under].max())
-        assert tops[-1] < clearance
+        assert tel["robot_top_z_m"][under].max() < clearance
+        tops.append(np.percentile(tel["robot_top_z_m"][under], 90))
     assert tops[1] < tops[0] - 0.02
     assert 0.0 < m["min_clearance_m"] < 0.06
     # Between the tunnels it drove balanced at full height.
