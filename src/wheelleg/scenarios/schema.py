@@ -74,6 +74,13 @@ class KeyPathError(ValueError):
         self.problem = problem
 
 
+def robot_body(body: str, bodies: tuple[str, ...]) -> str:
+    """`body` if it is one of the robot's `bodies`, else the key's one-line problem."""
+    if body not in bodies:
+        raise KeyPathError((), f"must be a robot body ({', '.join(bodies)}), got {body!r}")
+    return body
+
+
 def show_value(value: Any, limit: int = 60) -> str:
     """A short, one-line rendering of a YAML value for error messages (YAML spelling)."""
     if value is None:
@@ -363,10 +370,7 @@ class Rangefinder(StrictModel):
     @field_validator("body")
     @classmethod
     def _robot_body(cls, body: str) -> str:
-        if body not in SHAPED_BODIES:
-            raise KeyPathError((), f"must be a robot body ({', '.join(SHAPED_BODIES)}), "
-                                   f"got {body!r}")
-        return body
+        return robot_body(body, SHAPED_BODIES)
 
     @model_validator(mode="after")
     def _mounted(self) -> Rangefinder:
@@ -564,11 +568,7 @@ class Push(StrictModel):
     @field_validator("body")
     @classmethod
     def _robot_body(cls, body: str) -> str:
-        if body not in ROBOT_BODIES:
-            raise KeyPathError(
-                (), f"must be a robot body ({', '.join(ROBOT_BODIES)}), got {body!r}"
-            )
-        return body
+        return robot_body(body, ROBOT_BODIES)
 
 
 FaultKind = Literal["imu_freeze", "imu_dropout", "encoder_spike", "joint_stuck", "joint_weak",

@@ -37,6 +37,7 @@ from wheelleg.scenarios.schema import (
     Sensors,
     StrictModel,
     Vec3,
+    robot_body,
     show_value,
 )
 
@@ -171,10 +172,7 @@ class PushSpec(StrictModel):
     @field_validator("body")
     @classmethod
     def _robot_body(cls, body: str) -> str:
-        if body not in ROBOT_BODIES:
-            raise KeyPathError((), f"must be a robot body ({', '.join(ROBOT_BODIES)}), "
-                                   f"got {body!r}")
-        return body
+        return robot_body(body, ROBOT_BODIES)
 
 
 class RandomizationSpec(StrictModel):
