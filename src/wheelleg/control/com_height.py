@@ -38,9 +38,11 @@ are dropped, and the identifier holds for `hold_s`. With too little motion it ho
 estimate instead of forgetting it.
 
 Its noise: in the campaign's worst sensors (gyro noise 0.01 rad/s, 1 kHz) the estimate
-scatters by some 2-3 mm (1 sigma) after `memory_s`; noise-free it is exact to a
-fraction of a millimetre, bounded by the loaded rolling radius (0.1 % of it is about
-1 mm of height). Its time constant is `memory_s`.
+scatters by some 2-3 mm (1 sigma) after `memory_s`. Its bias comes from the attitude
+estimate (`control/attitude.py`) it reads: with 6.3 mm of true error it learns -7.7 mm
+on ideal sensors and -8.5 mm on the real parts after 9 s (2026-12-18); on the
+simulator's exact attitude it was within 1.5 mm, bounded by the loaded rolling radius
+(0.1 % of it is about 1 mm of height). Its time constant is `memory_s`.
 """
 
 from __future__ import annotations

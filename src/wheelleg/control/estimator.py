@@ -261,6 +261,7 @@ class Estimator:
         self._wheel_yaw_rate = (self.wheel_radius * (spin[1] - spin[0]) / self._track
                                 if still or straight else None)
         heading = dyn.heading
+        r_imu = att.to_world(self._imu_offset)  # the IMU from the torso origin, world axes
         if first:
             self.pose.v_mps = x[6]
         else:
@@ -268,14 +269,14 @@ class Estimator:
             # force in the world; gravity is vertical) and its position ahead of the axle.
             fx, fy, _ = att.to_world(tuple(obs.imu_accel_mps2.tolist()))
             a_fwd = heading[0] * fx + heading[1] * fy if obs.imu_age_s == 0.0 else None
-            imu = dyn.to_wheel_frame(att.to_world(self._imu_offset))
+            imu = dyn.to_wheel_frame(r_imu)
             self.pose.update(self.dt, heading, phi, spin, wheel_dir, yaw_rate, a_fwd,
                              float(imu[0]))
         x[12], x[13], x[14] = self.pose.x_m, self.pose.y_m, self.pose.heading_rad
         w, qx, qy, qz = att.q
         x[15] = atan2(2.0 * (w * qx + qy * qz), 1.0 - 2.0 * (qx * qx + qy * qy))
         x[16] = asin(min(max(2.0 * (w * qy - qz * qx), -1.0), 1.0))
-        self._imu_acceleration(heading, first)
+        self._imu_acceleration(heading, r_imu, first)
 
     def _wheel_dir(self, obs: Observation) -> tuple[float, float]:
         """Mean rolling direction of the drive wheels in Sigma_w: each leg swings about
@@ -289,16 +290,18 @@ class Estimator:
             dy -= 0.5 * sin(swing)
         return dx, dy
 
-    def _imu_acceleration(self, heading: tuple[float, float], first: bool) -> None:
+    def _imu_acceleration(self, heading: tuple[float, float],
+                          r_imu: tuple[float, float, float], first: bool) -> None:
         """The IMU's acceleration in the map [m/s^2], low-passed: the derivative of its
-        velocity, the axle's rolling velocity plus the joint chain from the axle up."""
+        velocity, the axle's rolling velocity plus the joint chain from the axle up
+        (`r_imu`: the IMU from the torso origin in world axes [m])."""
         c, s = heading
         v = self.pose.v_mps
         # In the dynamics' frame (torso at the origin, world axes) the axle moves at
         # `axle_velocity`; on the ground it rolls at v along Sigma_w's x.
         ax, ay, az = self.dyn.axle_velocity
         wx, wy, wz = self.attitude.to_world(tuple(self._gyro.tolist()))
-        rx, ry, rz = self.attitude.to_world(self._imu_offset)
+        rx, ry, rz = r_imu
         vx = c * v - ax + (wy * rz - wz * ry)
         vy = s * v - ay + (wz * rx - wx * rz)
         vz = -az + (wx * ry - wy * rx)
