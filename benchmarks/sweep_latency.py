@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import json
 import os
 import tempfile
 from pathlib import Path
@@ -47,6 +48,12 @@ def trial(name: str, latency_ms: int, command_ms: int, out: Path) -> dict:
                        "command_latency_ms": command_ms}
     scenario = Scenario.model_validate({**data, "name": name})
     m = run_scenario(scenario, out, plots=False).metrics
+    # The runner ends a run cleanly on SIGINT/SIGTERM: that run says nothing of the
+    # latency, so the sweep stops rather than count it as a failure.
+    for line in (out / "events.jsonl").read_text().splitlines():
+        event = json.loads(line)
+        if event["kind"] == "warning" and event["message"].startswith("stopped by"):
+            raise SystemExit(f"{name} at {latency_ms} ms: {event['message']}; sweep ended")
     failed = [e["name"] for e in m["expectations"] if not e["ok"]]
     return {"scenario": name, "latency_ms": latency_ms, "command_latency_ms": command_ms,
             "success": bool(m["completed"] and m["success"]), "failed": " ".join(failed)}
