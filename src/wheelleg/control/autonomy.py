@@ -203,7 +203,8 @@ class Autonomy:
         elif self._still_since is None:
             self._still_since = t
         # A new scan, or a new mode (what the way needs is read per mode), is a new look.
-        if self.map.update(observation, self.s_m, self.front_s_m) or \
+        if self.map.update(observation, supervisor.estimator.quat, self.s_m,
+                           self.front_s_m) or \
                 supervisor.mode is not self._looked_in:
             self._looked_in = supervisor.mode
             self.extent.update()

@@ -5,10 +5,14 @@ along it (the distance travelled by the axle, `s`, plus how far ahead of the axl
 point is) and how high above the ground. Where the rangefinder is and where each beam
 points come from the robot's own state only: the estimated attitude and the measured
 joint angles through the dynamics library's kinematics, and the mounts' calibration.
-Points on the floor (within `floor_tol_m`) say nothing about a ceiling; the others are
-counted in a grid of columns along the way and rows of height, a surface taken to be
-there where a cell has `occupied_hits` or more. The world is taken as static; ahead of
-the robot, older points fade with each scan (`fade`).
+A scan arrives some time after it was taken
+(`wheelleg.robot.rangefinders.RangefinderPart.delivery_s`, 35 ms for the URG-04LX, over
+which a robot at 1 m/s moves 3.5 cm and a balancing one pitches): its points are placed
+from where the robot was and how it stood at the scan's instant, kept for the last
+`history_s`. Points on the floor (within `floor_tol_m`) say nothing about a ceiling; the
+others are counted in a grid of columns along the way and rows of height, a surface
+taken to be there where a cell has `occupied_hits` or more. The world is taken as
+static; ahead of the robot, older points fade with each scan (`fade`).
 
 From above (the balancing robot looks down on a tunnel) the rangefinder sees a
 ceiling's front face and its top, not its underside: the lowest occupied cell of a
@@ -20,6 +24,7 @@ measured once `below_hits` of them have come in.
 
 from __future__ import annotations
 
+from collections import deque
 from dataclasses import dataclass
 from math import ceil, floor, inf, sin
 
@@ -63,6 +68,10 @@ class CeilingConfig:
     below_hits: float = 3.0
     """Points from rising beams a column needs for its underside to count as measured
     (faded ones count for less)."""
+    history_s: float = 0.25
+    """How long the robot's way and posture are kept to place a scan where it was taken
+    [s]: more than a scan's delivery (35 ms) and the longest observation latency a
+    scenario may ask (50 ms) together."""
 
 
 @dataclass(frozen=True)
@@ -89,8 +98,12 @@ class CeilingMap:
                  config: CeilingConfig | None = None) -> None:
         self.config = c = config or CeilingConfig()
         self.mounts = mounts
-        self.dyn = dynamics
-        m = dynamics.model
+        self.dyn = Dynamics(dynamics.params)
+        """The robot's kinematics at the instant of the scan being taken in."""
+        self._past: deque[tuple[float, float, np.ndarray, np.ndarray]] = deque()
+        """The last `history_s` of cycles: the readings' sampling instant [s], the axle
+        along the way then [m], the torso attitude (w, x, y, z) and joint angles [rad]."""
+        m = self.dyn.model
         self._frames = [m.getFrameId(mount.body) for mount in mounts]
         self._dirs = [mount.beam_directions() for mount in mounts]
         self._pos = [np.asarray(mount.pos_m, dtype=float) for mount in mounts]
@@ -111,17 +124,22 @@ class CeilingMap:
 
     # -- taking scans in --------------------------------------------------------------
 
-    def update(self, observation: Observation, s_m: float, front_s_m: float) -> bool:
-        """Take in any new scan of `observation`, the axle being `s_m` [m] along the way
-        and the robot's foremost point `front_s_m` [m]; True when one came. Needs the
-        dynamics library updated for this observation."""
+    def update(self, observation: Observation, quat_wxyz: np.ndarray, s_m: float,
+               front_s_m: float) -> bool:
+        """Take in any new scan of `observation`, the torso's estimated attitude being
+        `quat_wxyz` (w, x, y, z), the axle `s_m` [m] along the way and the robot's
+        foremost point `front_s_m` [m], as of the observation's readings; True when a
+        scan came."""
+        past = self._past
+        past.append((observation.time_s - observation.latency_s, s_m, quat_wxyz.copy(),
+                     observation.q.copy()))
+        while past[0][0] < past[-1][0] - self.config.history_s:
+            past.popleft()
         new = [k for k, scan in enumerate(observation.range_scans)
                if scan.time_s > self._last_s[k]]
         if not new:
             return False
         self._follow(s_m)
-        dyn = self.dyn
-        pin.updateFramePlacements(dyn.model, dyn.data)
         ahead = self._columns(front_s_m, inf)
         fade = self.config.fade ** len(new)
         for a in (self.counts, self.rising_sum, self.rising_n):
@@ -129,9 +147,18 @@ class CeilingMap:
         for k in new:
             scan = observation.range_scans[k]
             self._last_s[k] = scan.time_s
-            self._add(k, scan.ranges_m, s_m)
+            self._add(k, scan.ranges_m, self._at(scan.time_s))
         self.scans += len(new)
         return True
+
+    def _at(self, time_s: float) -> float:
+        """Set the kinematics to the robot's posture at `time_s` [s] (the nearest kept
+        cycle's; the oldest when it is older still); the axle along the way then [m]."""
+        _, s_m, quat, q = min(self._past, key=lambda cycle: abs(cycle[0] - time_s))
+        dyn = self.dyn
+        dyn.update(quat, q)
+        pin.updateFramePlacements(dyn.model, dyn.data)
+        return s_m
 
     def _follow(self, s_m: float) -> None:
         """Keep the axle a third of the way into the grid: drop columns left far behind
@@ -150,7 +177,7 @@ class CeilingMap:
 
     def beams(self, k: int) -> tuple[np.ndarray, np.ndarray]:
         """Rangefinder `k`'s optical centre (3,) [m] and unit beam directions (n, 3) in
-        Sigma_w now, with z measured from the ground."""
+        Sigma_w at the last scan's instant, with z measured from the ground."""
         dyn = self.dyn
         placement = dyn.data.oMf[self._frames[k]]
         R = placement.rotation

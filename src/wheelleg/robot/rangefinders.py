@@ -8,12 +8,13 @@ The simulation casts the beams (`sim/rangefinders.py`); the controllers get the
 readings in `wheelleg.control.types.Observation.range_scans` and know the mounts, as a
 real robot knows its sensors' extrinsic calibration (`control/ceiling.py`).
 
-The one part: a Hokuyo URG-04LX-UG01 (datasheet and SCIP 2.0 protocol figures:
-240 deg scan in 682 steps of 360/1024 deg, 100 ms a scan, 20-5600 mm readable, accuracy
-+-30 mm from 60 to 1000 mm and +-3 % of the reading from 1 to 4.095 m on white paper,
-50 x 50 x 70 mm, 160 g). Mounted on the head, its scan plane is the robot's sagittal
-plane: balancing, it looks ahead and down at the floor and up; crawling (torso
-horizontal, head first) it looks ahead and up at a ceiling from below.
+The one part: a Hokuyo URG-04LX-UG01 (datasheet and SCIP 2.0 protocol figures: 240 deg
+scan in 682 steps of 360/1024 deg, 100 ms a scan, 20-5600 mm readable, accuracy +-30 mm
+from 60 to 1000 mm and +-3 % of the reading from 1 to 4.095 m on white paper, 50 x 50 x
+70 mm, 160 g; a scan's data is sent once its last step is measured). Mounted on the
+head, its scan plane is the robot's sagittal plane: balancing, it looks ahead and down
+at the floor and up; crawling (torso horizontal, head first) it looks ahead and up at a
+ceiling from below.
 """
 
 from __future__ import annotations
@@ -53,6 +54,9 @@ class RangefinderPart:
     """Readings come in whole multiples of this [m]."""
     scan_period_s: float
     """Time between scans [s]."""
+    delivery_s: float
+    """Time from a scan's instant to its reading reaching the controller [s]: a scan is
+    sent once its last beam is measured, then crosses the bus."""
     size_m: tuple[float, float, float]
     """Housing, full extents across the scan plane (two) and along the rotor axis, the
     normal of the scan plane [m]; the optical centre is taken at its centre. The
@@ -74,7 +78,10 @@ URG_04LX = RangefinderPart(
     name="urg_04lx", beams=682, step_deg=360.0 / 1024, min_range_m=0.06, max_range_m=4.095,
     # The datasheet's tolerances (+-30 mm, +-3 %) taken as two standard deviations.
     near_sigma_m=0.015, near_limit_m=1.0, far_sigma=0.015, resolution_m=0.001,
-    scan_period_s=0.1, size_m=(0.05, 0.05, 0.07))
+    # The scan's instant is its front step's (384 of the 1024 a 100 ms turn); the data
+    # leaves after the last step of the range (725), 33.3 ms later, and its 1.4 kB
+    # (682 readings, two characters each) cross USB full speed in about 2 ms (assumed).
+    scan_period_s=0.1, delivery_s=0.035, size_m=(0.05, 0.05, 0.07))
 """Hokuyo URG-04LX-UG01 (module docstring). Its readable range is 20-5600 mm; the
 datasheet's accuracy holds from 60 mm to 4.095 m, which is what is kept here."""
 

@@ -8,8 +8,9 @@ back over the bus. So the sensors are the same whatever engine computed the read
 only the vector comes from the engine. The vector's attitude slot is the engine's true
 frame quaternion, kept for the truth: it never reaches an `Observation`.
 The rangefinders likewise (`ScanModel`): the engine casts the beams when a scan is due
-and gives the true distances; the part's noise, resolution and range are added here
-(exact distances with ideal sensors).
+and gives the true distances; the part's noise, resolution and range are added here, and
+the scan reaches the controller the part's delivery time later (exact distances at once
+with ideal sensors).
 """
 
 from __future__ import annotations
@@ -85,8 +86,9 @@ class ScanModel:
     """The rangefinders' scans: when each is due (every `scan_period_s` of its part), and
     the readings from the true distances the engine casts, with the part's noise (its
     datasheet's, `RangefinderPart.sigma_m`, times `noise_scale`), resolution and
-    readable range: NaN where a beam found nothing within it. `ideal`: the exact
-    distance within the readable range, no noise, no rounding."""
+    readable range: NaN where a beam found nothing within it; each scan is delivered
+    `RangefinderPart.delivery_s` after its instant, stamped with that instant. `ideal`:
+    the exact distance within the readable range, no noise, no rounding, at once."""
 
     def __init__(self, mounts: tuple[RangefinderMount, ...], rng: np.random.Generator,
                  ideal: bool = False, noise_scale: float = 1.0) -> None:
@@ -95,9 +97,21 @@ class ScanModel:
         self.ideal = ideal
         self.noise_scale = noise_scale
         self._next_s = [0.0] * len(mounts)
+        self._sent: list[tuple[float, int, RangeScan]] = []
+        """Scans on their way: when each arrives [s], whose it is, the scan."""
         self.scans: tuple[RangeScan, ...] = tuple(
             RangeScan(-inf, np.full(m.part.beams, np.nan)) for m in mounts)
-        """The latest scan of each rangefinder, in the order of `mounts`."""
+        """The latest scan of each rangefinder to have arrived, in the order of `mounts`."""
+
+    def delivered(self, time_s: float) -> tuple[RangeScan, ...]:
+        """The latest scan of each rangefinder to have arrived by `time_s` [s]."""
+        if self._sent and self._sent[0][0] <= time_s + SCAN_TIME_TOL_S:
+            scans = list(self.scans)
+            while self._sent and self._sent[0][0] <= time_s + SCAN_TIME_TOL_S:
+                _, k, scan = self._sent.pop(0)
+                scans[k] = scan
+            self.scans = tuple(scans)
+        return self.scans
 
     def due(self, time_s: float) -> list[int]:
         """The rangefinders whose scan is due at `time_s` [s] (the engine casts their
@@ -115,6 +129,6 @@ class ScanModel:
             r = np.round(r / part.resolution_m) * part.resolution_m
         r = np.where((r >= part.min_range_m) & (r <= part.max_range_m), r, np.nan)
         self._next_s[k] += part.scan_period_s
-        scans = list(self.scans)
-        scans[k] = RangeScan(float(time_s), r)
-        self.scans = tuple(scans)
+        arrives = time_s + (0.0 if self.ideal else part.delivery_s)
+        self._sent.append((arrives, k, RangeScan(float(time_s), r)))
+        self._sent.sort(key=lambda sent: sent[0])

@@ -160,7 +160,7 @@ class Simulation(Robot):
     def observe(self) -> Observation:
         """What the controller sees this cycle (noisy, biased, delayed)."""
         obs = self.sensors.observe(self.data.sensordata[:RAW_SIZE], self.data.time,
-                                   self.scans.scans)
+                                   self.scans.delivered(self.data.time))
         if self.faults is not None:
             self.faults.observe(obs)
         return obs
