@@ -22,7 +22,7 @@ lint: $(BIN)/wheelleg
 
 test: lint
 	$(BIN)/python docs/build_api.py --check
-	$(BIN)/python -m pytest -n auto --dist worksteal
+	$(BIN)/python -m pytest -p xdist -n auto --dist worksteal
 
 docs: $(BIN)/wheelleg
 	$(BIN)/python docs/build_api.py

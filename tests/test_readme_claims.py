@@ -34,13 +34,15 @@ def test_the_ankle_force_sensors_listed_as_an_input_are_read_by_a_controller():
 
 def test_every_development_dependency_is_used():
     """Each `[dev]` package is imported by the tests, benchmarks or docs, or run by the
-    Makefile."""
+    Makefile (a pytest plugin: loaded there by its module, `-p xdist`)."""
     spec = tomllib.loads((ROOT / "pyproject.toml").read_text(encoding="utf-8"))
     dev = [re.split(r"[<>=\[ ]", d)[0] for d in spec["project"]["optional-dependencies"]["dev"]]
     code = _text([*(ROOT / "tests").glob("*.py"), *(ROOT / "benchmarks").glob("*.py"),
                   *(ROOT / "docs").glob("*.py")])
     make = (ROOT / "Makefile").read_text(encoding="utf-8")
     imports = set(re.findall(r"^\s*(?:import|from) ([a-z_][a-z0-9_]*)", code, re.M))
+    plugins = set(re.findall(r"-p ([a-z_][a-z0-9_]*)", make))
     unused = [d for d in dev if d.replace("-", "_") not in imports
+              and d.removeprefix("pytest-").replace("-", "_") not in plugins
               and not re.search(rf"\b{re.escape(d)}\b", make)]
     assert unused == []
