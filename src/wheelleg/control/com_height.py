@@ -183,11 +183,10 @@ class ComHeightIdentifier:
         c, dyn = self.config, self.dyn
         t = observation.time_s
         cos_h, sin_h = dyn.heading
-        oMi = dyn.data.oMi
         # The calves' forces on the wheels, Sigma_w x and z.
         fx = fz = 0.0
         for k, jid in enumerate(self._calves):
-            R = oMi[jid].rotation
+            R = dyn.rotation(jid)
             f = R @ observation.ankle_force_n[k]
             fx += cos_h * f[0] + sin_h * f[1]
             fz += f[2]

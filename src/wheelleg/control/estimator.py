@@ -204,12 +204,12 @@ class Estimator:
     def _wheel_angles(self, obs: Observation) -> tuple[float, float]:
         """Absolute wheel angles [rad]: the encoder plus the calf's pitch about the axle,
         atan2 of the Sigma_w x and z components of the calf's z axis (after `dyn.update`)."""
-        oMi = self.dyn.data.oMi
-        cos_h, sin_h = self.dyn.heading
+        dyn = self.dyn
+        cos_h, sin_h = dyn.heading
         q = obs.q
         out = []
         for k, qi in enumerate(self._wheels):
-            zx, zy, zz = oMi[self._knees[k]].rotation[:, 2].tolist()
+            zx, zy, zz = dyn.rotation(self._knees[k])[:, 2].tolist()
             out.append(q[qi] + atan2(cos_h * zx + sin_h * zy, zz))
         return out[0], out[1]
 
@@ -223,8 +223,7 @@ class Estimator:
         x[1] = (pz * vx - px * vz) / (px * px + pz * pz)
         x[2], x[3], x[4], x[5] = px, pz, vx, vz
         phi = self._wheel_angles(obs)
-        velocities = dyn.data.v
-        spin = tuple(velocities[dyn.wheel_joint_ids[k]].angular[1] for k in range(2))
+        spin = dyn.wheel_spin
         ux, uy, uz = att.up()
         gx, gy, gz = self._gyro.tolist()
         yaw_rate = ux * gx + uy * gy + uz * gz  # about the world vertical

@@ -20,6 +20,7 @@ from dataclasses import dataclass
 from functools import cache
 from math import hypot
 
+import numba
 import numpy as np
 import pinocchio as pin
 from scipy.linalg import lapack
@@ -27,6 +28,7 @@ from scipy.linalg import lapack
 from wheelleg.robot.joints import ACTUATED
 from wheelleg.robot.params import DEFAULT, RobotParams
 from wheelleg.robot.tree import RobotTree, build_tree
+from wheelleg.robot.tree_kinematics import TreeArrays, tree_kinematics
 
 _LOCAL_WORLD_ALIGNED = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 _EPS = float(np.finfo(float).eps)
@@ -125,12 +127,16 @@ class Dynamics:
     The state is what the robot measures: the torso attitude (IMU) and the actuated
     joint angles; the base position does not matter for anything expressed in Sigma_w.
     Call `update` once per control cycle, then read what is needed.
+
+    `update` runs the tree's kinematics as a compiled kernel (`robot/tree_kinematics.py`)
+    rather than through Pinocchio; Pinocchio's `data` is brought to the same state
+    when something reads it.
     """
 
     def __init__(self, params: RobotParams = DEFAULT) -> None:
         self.params = params
         self.model = build_pinocchio(params)
-        self.data = self.model.createData()
+        self._data = self.model.createData()
         m = self.model
         self.total_mass_kg = float(pin.computeTotalMass(m))
         self.wheel_joint_ids = [m.getJointId(f"{s}_wheel") for s in params.sides]
@@ -153,7 +159,38 @@ class Dynamics:
         self._com = np.zeros(3)
         self._com_velocity = np.zeros(3)
         self.axle_velocity = (0.0, 0.0, 0.0)
+        """Velocity of the axle midpoint relative to the torso origin, world axes [m/s]."""
+        self.wheel_spin = (0.0, 0.0)
+        """The drive wheels' (left, right) angular velocity about their own axle, their
+        frames' y [rad/s]: the torso's rotation and the legs' included."""
         self._jacobians = False
+        self._synced = False
+        """Pinocchio's `data` holds the kinematics of the state set last."""
+        self._tree = TreeArrays(m)
+        self._frames = self._tree.frames()
+        self._R = self._frames[:m.njoints, :9].reshape(m.njoints, 3, 3)
+        """The joints' world rotations in the kernel's output (a view)."""
+        self._select = np.concatenate((self.wheel_joint_ids, self.q_index, self.v_index))
+        self._masses = np.array((self.total_mass_kg, 0.5 * self.wheel_mass_kg,
+                                 self.body_mass_kg))
+        self._out = np.zeros(19)
+        self._out[16:] = self._masses
+        self._no_rate = np.zeros(3)
+        self._no_dq = np.zeros(len(ACTUATED))
+
+    @property
+    def data(self) -> pin.Data:
+        """Pinocchio's data, its kinematics (placements, velocities, CoM) those of the
+        state `update` set (computed on the first read after it)."""
+        if not self._synced:
+            pin.centerOfMass(self.model, self._data, self.q, self.v)
+            self._synced = True
+        return self._data
+
+    def rotation(self, joint_id: int) -> np.ndarray:
+        """World rotation of a joint's frame at the state set (3, 3): Pinocchio's
+        `data.oMi[joint_id].rotation`, from the kernel."""
+        return self._R[joint_id]
 
     def configuration(self, imu_quat_wxyz: np.ndarray, q_act: np.ndarray) -> np.ndarray:
         """Pinocchio configuration with the torso at the origin [m] and the given attitude."""
@@ -172,46 +209,22 @@ class Dynamics:
         Runs in every control cycle: one kinematics pass (with velocities) gives the
         body CoM and its velocity in Sigma_w; Jacobians are computed only when asked.
         """
-        q, v = self.q, self.v
-        q[3:6] = imu_quat_wxyz[1:]  # Pinocchio's quaternion is (x, y, z, w)
-        q[6] = imu_quat_wxyz[0]
-        q[self.q_index] = q_act
-        v[3:6] = 0.0 if gyro_radps is None else gyro_radps
-        v[self.v_index] = 0.0 if dq_act is None else dq_act
-        m, d = self.model, self.data
-        pin.centerOfMass(m, d, q, v)
-        # Three-vectors as Python floats from here: numpy's per-call cost on arrays of
-        # three is ten times the arithmetic.
-        jL, jR = self.wheel_joint_ids
-        xL, yL, zL = d.oMi[jL].translation.tolist()
-        xR, yR, zR = d.oMi[jR].translation.tolist()
-        vL = pin.getVelocity(m, d, jL, _LOCAL_WORLD_ALIGNED).linear.tolist()
-        vR = pin.getVelocity(m, d, jR, _LOCAL_WORLD_ALIGNED).linear.tolist()
-        ox, oy, oz = 0.5 * (xL + xR), 0.5 * (yL + yR), 0.5 * (zL + zR)
-        ax, ay = xL - xR, yL - yR
-        n = (ax * ax + ay * ay) ** 0.5
-        cy, sy = ay / n, -ax / n
-        mw, M, Mb = 0.5 * self.wheel_mass_kg, self.total_mass_kg, self.body_mass_kg
-        # Body CoM relative to the axle midpoint, world axes, then turned into Sigma_w.
-        gx, gy, gz = d.com[0].tolist()
-        px = (M * gx - 2 * mw * ox) / Mb - ox
-        py = (M * gy - 2 * mw * oy) / Mb - oy
-        pz = (M * gz - 2 * mw * oz) / Mb - oz
-        self._com = np.array((cy * px + sy * py, cy * py - sy * px, pz))
-        vx, vy, vz = vL[0] + vR[0], vL[1] + vR[1], vL[2] + vR[2]
-        gx, gy, gz = d.vcom[0].tolist()
-        ux = (M * gx - mw * vx) / Mb - 0.5 * vx
-        uy = (M * gy - mw * vy) / Mb - 0.5 * vy
-        uz = (M * gz - mw * vz) / Mb - 0.5 * vz
-        self._com_velocity = np.array((cy * ux + sy * uy, cy * uy - sy * ux, uz))
-        self._origin, self._heading = (ox, oy, oz), (cy, sy)
-        self.axle_velocity = (0.5 * vx, 0.5 * vy, 0.5 * vz)
-        """Velocity of the axle midpoint relative to the torso origin, world axes [m/s]."""
-        self._jacobians = False
+        out, tree = self._out, self._tree
+        wheel_frame_state(
+            imu_quat_wxyz, q_act, self._no_rate if gyro_radps is None else gyro_radps,
+            self._no_dq if dq_act is None else dq_act, self.q, self.v, tree.index,
+            tree.body, self._frames, self._select, out)
+        cx, cy, cz, ux, uy, uz, ox, oy, oz, c, s, ax, ay, az, wL, wR = out[:16].tolist()
+        self._com = np.array((cx, cy, cz))
+        self._com_velocity = np.array((ux, uy, uz))
+        self._origin, self._heading = (ox, oy, oz), (c, s)
+        self.axle_velocity = (ax, ay, az)
+        self.wheel_spin = (wL, wR)
+        self._jacobians = self._synced = False
 
     def _joint_jacobians(self) -> None:
         if not self._jacobians:
-            pin.computeJointJacobians(self.model, self.data, self.q)
+            pin.computeJointJacobians(self.model, self._data, self.q)
             self._jacobians = True
 
     @property
@@ -244,8 +257,8 @@ class Dynamics:
         (3, 3 + 14): columns are the torso angular velocity (torso frame) then the
         actuated joint velocities. Base translation does not move the relative CoM; the
         turning of Sigma_w itself (a yaw of the axle) is not included."""
+        m, d = self.model, self.data  # the subtrees' CoMs of `centerOfMass`
         self._joint_jacobians()
-        m, d = self.model, self.data
         pin.jacobianCenterOfMass(m, d, False)
         frame = _LOCAL_WORLD_ALIGNED
         jL, jR = self.wheel_joint_ids
@@ -260,7 +273,7 @@ class Dynamics:
 
     def pendulum(self) -> Pendulum:
         """h, I_theta, I_gamma of the current posture, by (12)-(14)."""
-        m, d = self.model, self.data
+        m, d = self.model, self._data  # ccrba computes the placements and CoM it reads
         pin.ccrba(m, d, self.q, self.v)
         body = pin.SE3(_IDENTITY, d.com[0]).act(d.Ig)
         oMi = d.oMi
@@ -287,7 +300,7 @@ class Dynamics:
         take the rest of the gravity torques: tau = S (g(q) - sum_i J_i^T f_i z).
         Needs `update` with the attitude.
         """
-        m, d = self.model, self.data
+        m, d = self.model, self._data  # the Jacobians' pass places the joints
         self._joint_jacobians()
         g = pin.computeGeneralizedGravity(m, d, self.q)
         # A foot touches the ground straight below its joint axis (a wheel's axle, the
@@ -318,3 +331,48 @@ class Dynamics:
         placement = pin.updateFramePlacement(self.model, self.data, self._frame_id[name])
         return self.to_wheel_frame(placement.translation.tolist())
 
+
+
+@numba.njit(cache=True)
+def wheel_frame_state(quat_wxyz: np.ndarray, q_act: np.ndarray, gyro_radps: np.ndarray,
+                      dq_act: np.ndarray, q: np.ndarray, v: np.ndarray, index: np.ndarray,
+                      body: np.ndarray, frames: np.ndarray, select: np.ndarray,
+                      out: np.ndarray) -> None:
+    """`Dynamics.update`'s cycle: the state into Pinocchio's `q`, `v` (torso at the
+    origin, at rest but for its rotation), the tree's kinematics into `frames`
+    (`tree_kinematics`), and from them into `out[:16]`: the body CoM in Sigma_w [m]
+    (5)/(23) and its velocity relative to the axle [m/s], the axle midpoint in the
+    world frame [m], Sigma_w's heading (cos, sin), the axle's velocity relative to the
+    torso, world axes [m/s], and the two wheels' spins about their own y [rad/s].
+    `select`: the two wheels' joints, the actuated joints' entries in `q`, then in `v`;
+    `out[16:]`: the robot's, one wheel's and the body's mass [kg]."""
+    na = q_act.size
+    q[3], q[4], q[5], q[6] = quat_wxyz[1], quat_wxyz[2], quat_wxyz[3], quat_wxyz[0]
+    for k in range(na):
+        q[select[2 + k]] = q_act[k]
+        v[select[2 + na + k]] = dq_act[k]
+    v[3], v[4], v[5] = gyro_radps[0], gyro_radps[1], gyro_radps[2]
+    tree_kinematics(q, v, index, body, frames)
+    jL, jR, n = select[0], select[1], index.shape[1]
+    M, mw, Mb = out[16], out[17], out[18]
+    L, Rt = frames[jL], frames[jR]
+    ox, oy, oz = 0.5 * (L[9] + Rt[9]), 0.5 * (L[10] + Rt[10]), 0.5 * (L[11] + Rt[11])
+    ax, ay = L[9] - Rt[9], L[10] - Rt[10]
+    norm = (ax * ax + ay * ay) ** 0.5
+    cy, sy = ay / norm, -ax / norm
+    # Body CoM relative to the axle midpoint, world axes, then turned into Sigma_w.
+    com = frames[n]
+    px = (M * com[0] - 2 * mw * ox) / Mb - ox
+    py = (M * com[1] - 2 * mw * oy) / Mb - oy
+    pz = (M * com[2] - 2 * mw * oz) / Mb - oz
+    out[0], out[1], out[2] = cy * px + sy * py, cy * py - sy * px, pz
+    vx, vy, vz = L[15] + Rt[15], L[16] + Rt[16], L[17] + Rt[17]
+    ux = (M * com[3] - mw * vx) / Mb - 0.5 * vx
+    uy = (M * com[4] - mw * vy) / Mb - 0.5 * vy
+    uz = (M * com[5] - mw * vz) / Mb - 0.5 * vz
+    out[3], out[4], out[5] = cy * ux + sy * uy, cy * uy - sy * ux, uz
+    out[6], out[7], out[8], out[9], out[10] = ox, oy, oz, cy, sy
+    out[11], out[12], out[13] = 0.5 * vx, 0.5 * vy, 0.5 * vz
+    # Each wheel's angular velocity in its own frame, R^T omega; its y.
+    out[14] = L[1] * L[12] + L[4] * L[13] + L[7] * L[14]
+    out[15] = Rt[1] * Rt[12] + Rt[4] * Rt[13] + Rt[7] * Rt[14]

@@ -1,0 +1,146 @@
+"""The fixed kinematic tree's forward kinematics as one compiled kernel (numba).
+
+What `Dynamics.update` asks of Pinocchio every control cycle -- the joint frames'
+placements and velocities, the whole robot's CoM and its velocity -- for this tree
+only: a free-flyer torso carrying revolute joints. The tree is read off the Pinocchio
+model once (parents, placements, axes, inertias), so the two cannot describe different
+robots; tests hold the kernel to Pinocchio to 1e-12. Pinocchio stays the dynamics
+library: it is the reference, and it computes everything not on the per-cycle path.
+"""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+import pinocchio as pin
+
+FRAME_COLUMNS = 18
+"""Per joint in the kernel's output: world rotation (9, by rows), origin (3) [m], angular
+velocity (3) [rad/s] and origin velocity (3) [m/s], world axes."""
+
+
+class TreeArrays:
+    """The constants the kernel reads, from a Pinocchio model of a free-flyer root
+    (joint 1) and revolute joints after it, each joint after its parent. Packed into two
+    arrays: a compiled function's call costs about half a microsecond per argument."""
+
+    def __init__(self, model: pin.Model) -> None:
+        n = model.njoints
+        if model.joints[1].shortname() != "JointModelFreeFlyer" or any(
+                model.joints[i].nq != 1 or model.joints[i].nv != 1 for i in range(2, n)):
+            raise ValueError("tree kinematics: a free-flyer root and revolute joints only")
+        self.n = n
+        self.index = np.array((model.parents, model.idx_qs, model.idx_vs), dtype=np.int64)
+        """(3, n): each joint's parent (0: the universe), first entry in the configuration
+        vector and in the velocity vector."""
+        data = model.createData()
+        pin.computeJointJacobians(model, data, pin.neutral(model))
+        self.body = np.zeros((n, 19))
+        """(n, 19): each joint's placement in its parent's frame, rotation (9, by rows)
+        and translation (3) [m]; its axis in its own frame (3, unit; zero for the root);
+        the mass it carries [kg] and that mass's CoM in its frame (3) [m]."""
+        for i in range(n):
+            placement, inertia = model.jointPlacements[i], model.inertias[i]
+            row = self.body[i]
+            row[:9] = placement.rotation.ravel()
+            row[9:12] = placement.translation
+            if i >= 2:
+                J = pin.getJointJacobian(model, data, i, pin.ReferenceFrame.LOCAL)
+                row[12:15] = J[3:, model.idx_vs[i]]
+            row[15] = inertia.mass
+            row[16:19] = inertia.lever
+
+    def frames(self) -> np.ndarray:
+        """An output array for the kernel: (n + 1, `FRAME_COLUMNS`), the last row the
+        tree's CoM (3) [m] and its velocity (3) [m/s]."""
+        return np.zeros((self.n + 1, FRAME_COLUMNS))
+
+
+@numba.njit(cache=True)
+def tree_kinematics(q: np.ndarray, v: np.ndarray, index: np.ndarray, body: np.ndarray,
+                    frames: np.ndarray) -> None:
+    """Forward kinematics of configuration `q` and velocity `v` (Pinocchio's layout: the
+    root's position, quaternion (x, y, z, w), joint angles; its linear and angular
+    velocity in its own frame, joint rates) of the tree `index`, `body` (`TreeArrays`)
+    into `frames` (`TreeArrays.frames`). `NUMBA_DISABLE_JIT=1` runs it as Python."""
+    n = index.shape[1]
+    parent, q_index, v_index = index[0], index[1], index[2]
+    F = frames  # F[i, 3 a + b]: R_i[a, b]; F[i, 9:12] origin, 12:15 omega, 15:18 velocity
+    F[:, :] = 0.0
+    F[0, 0] = F[0, 4] = F[0, 8] = 1.0
+    # The root: the quaternion's rotation (as Eigen's, for a unit quaternion) and its
+    # placement in the universe.
+    k = q_index[1]
+    x, y, z, s = q[k + 3], q[k + 4], q[k + 5], q[k + 6]
+    tx, ty, tz = 2.0 * x, 2.0 * y, 2.0 * z
+    Q = np.empty((3, 3))
+    Q[0, 0], Q[0, 1], Q[0, 2] = 1.0 - (ty * y + tz * z), tx * y - tz * s, tx * z + ty * s
+    Q[1, 0], Q[1, 1], Q[1, 2] = tx * y + tz * s, 1.0 - (tx * x + tz * z), ty * z - tx * s
+    Q[2, 0], Q[2, 1], Q[2, 2] = tx * z - ty * s, ty * z + tx * s, 1.0 - (tx * x + ty * y)
+    r = v_index[1]
+    for a in range(3):
+        F[1, 9 + a] = body[1, 9 + a]
+        for b in range(3):
+            F[1, 9 + a] += body[1, 3 * a + b] * q[k + b]
+            acc = 0.0
+            for c in range(3):
+                acc += body[1, 3 * a + c] * Q[c, b]
+            F[1, 3 * a + b] = acc
+    for a in range(3):
+        for b in range(3):
+            F[1, 15 + a] += F[1, 3 * a + b] * v[r + b]
+            F[1, 12 + a] += F[1, 3 * a + b] * v[r + 3 + b]
+    # The revolute joints, parents first: R_i = R_p R_placement Rot(axis, q_i).
+    for i in range(2, n):
+        j = parent[i]
+        qi, dqi = q[q_index[i]], v[v_index[i]]
+        ux, uy, uz = body[i, 12], body[i, 13], body[i, 14]
+        c, s = np.cos(qi), np.sin(qi)
+        t = 1.0 - c
+        Q[0, 0], Q[0, 1], Q[0, 2] = c + t * ux * ux, t * ux * uy - s * uz, t * ux * uz + s * uy
+        Q[1, 0], Q[1, 1], Q[1, 2] = t * ux * uy + s * uz, c + t * uy * uy, t * uy * uz - s * ux
+        Q[2, 0], Q[2, 1], Q[2, 2] = t * ux * uz - s * uy, t * uy * uz + s * ux, c + t * uz * uz
+        for a in range(3):
+            acc = 0.0
+            for b in range(3):
+                acc += F[j, 3 * a + b] * body[i, 9 + b]
+            F[i, 9 + a] = F[j, 9 + a] + acc
+        for a in range(3):
+            r0 = r1 = r2 = 0.0  # row a of R_p R_placement, turned by the joint after
+            for c2 in range(3):
+                f = F[j, 3 * a + c2]
+                r0 += f * body[i, 3 * c2]
+                r1 += f * body[i, 3 * c2 + 1]
+                r2 += f * body[i, 3 * c2 + 2]
+            F[i, 3 * a] = r0 * Q[0, 0] + r1 * Q[1, 0] + r2 * Q[2, 0]
+            F[i, 3 * a + 1] = r0 * Q[0, 1] + r1 * Q[1, 1] + r2 * Q[2, 1]
+            F[i, 3 * a + 2] = r0 * Q[0, 2] + r1 * Q[1, 2] + r2 * Q[2, 2]
+        # The origin moves with the parent's rigid motion; the joint turns about it.
+        dx, dy, dz = F[i, 9] - F[j, 9], F[i, 10] - F[j, 10], F[i, 11] - F[j, 11]
+        wx, wy, wz = F[j, 12], F[j, 13], F[j, 14]
+        F[i, 15] = F[j, 15] + wy * dz - wz * dy
+        F[i, 16] = F[j, 16] + wz * dx - wx * dz
+        F[i, 17] = F[j, 17] + wx * dy - wy * dx
+        for a in range(3):
+            F[i, 12 + a] = F[j, 12 + a] + (F[i, 3 * a] * ux + F[i, 3 * a + 1] * uy
+                                           + F[i, 3 * a + 2] * uz) * dqi
+    # The CoM and its velocity: each joint's mass at its lever, moving rigidly with it.
+    total = 0.0
+    for i in range(n):
+        m = body[i, 15]
+        if m == 0.0:
+            continue
+        total += m
+        lx, ly, lz = body[i, 16], body[i, 17], body[i, 18]
+        cx = F[i, 0] * lx + F[i, 1] * ly + F[i, 2] * lz
+        cy = F[i, 3] * lx + F[i, 4] * ly + F[i, 5] * lz
+        cz = F[i, 6] * lx + F[i, 7] * ly + F[i, 8] * lz
+        wx, wy, wz = F[i, 12], F[i, 13], F[i, 14]
+        F[n, 0] += m * (F[i, 9] + cx)
+        F[n, 1] += m * (F[i, 10] + cy)
+        F[n, 2] += m * (F[i, 11] + cz)
+        F[n, 3] += m * (F[i, 15] + wy * cz - wz * cy)
+        F[n, 4] += m * (F[i, 16] + wz * cx - wx * cz)
+        F[n, 5] += m * (F[i, 17] + wx * cy - wy * cx)
+    for a in range(6):
+        F[n, a] /= total
