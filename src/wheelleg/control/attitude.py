@@ -15,14 +15,16 @@ heading is the gyro's alone.
 
 Conventions: the attitude is world-from-torso, (w, x, y, z); the world here is the
 odometry frame, whose heading the caller fixes at the start (`reset`). Plain floats
-throughout: this runs every cycle, on three-vectors.
+throughout: this runs every cycle, on three-vectors; the update is one compiled kernel
+(`attitude_step`, numba).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from math import cos, sqrt
+from math import cos, isnan, sqrt
 
+import numba
 import numpy as np
 
 from wheelleg.robot.params import GRAVITY_MPS2
@@ -69,17 +71,30 @@ class AttitudeFilter:
     """Torso attitude and gyro bias from the IMU; `update` once per reading."""
 
     def __init__(self, config: AttitudeConfig | None = None) -> None:
-        self.config = config or AttitudeConfig()
+        self.config = c = config or AttitudeConfig()
+        self._state = np.zeros(_STATE)
+        """The filter's state for the kernel: attitude (4), bias (3), rate (3), the two
+        low-passed yaw rates [rad/s], the time the tilt has been lost and the wheels'
+        rate known [s]."""
+        self._gains = np.array((c.tilt_gain_radps, c.bias_gain_radps2, cos(c.realign_rad),
+                                c.realign_s, c.accel_gate_mps2, c.heading_bias_time_s,
+                                c.still_bias_time_s, c.still_rate_radps, c.compare_time_s,
+                                c.bias_step_radps, GRAVITY_MPS2))
         self.q = (1.0, 0.0, 0.0, 0.0)
-        """Attitude, world-from-torso (w, x, y, z)."""
         self.bias = [0.0, 0.0, 0.0]
         """Estimated gyro bias, torso frame [rad/s]."""
         self.rate = (0.0, 0.0, 0.0)
         """The last gyro reading less the bias, torso frame [rad/s]."""
-        self._vertical = self._wheel = 0.0
-        self._lost_s = 0.0
-        self._realign_cos = cos(self.config.realign_rad)
-        self._known_s = 0.0
+
+    @property
+    def q(self) -> tuple[float, float, float, float]:
+        """Attitude, world-from-torso (w, x, y, z)."""
+        return self._q
+
+    @q.setter
+    def q(self, value: tuple[float, float, float, float]) -> None:
+        self._q = value
+        self._state[:4] = value
 
     # -- the attitude as a caller reads it --------------------------------------------
 
@@ -134,24 +149,6 @@ class AttitudeFilter:
         n = sqrt(w * w + x * x + y * y)
         self.q = (w / n, x / n, y / n, 0.0) if n > 1e-9 else (0.0, 1.0, 0.0, 0.0)
 
-    def _realign(self, up: tuple[float, float, float]) -> None:
-        """Turn the attitude by the least rotation that puts its vertical at `up` (torso
-        frame, unit): the tilt re-aligned, the heading kept."""
-        ux, uy, uz = self.up()
-        fx, fy, fz = up
-        # The rotation taking up (now) to the measured up, in the torso frame: q_b.
-        w, x, y, z = (1.0 + ux * fx + uy * fy + uz * fz, uy * fz - uz * fy,
-                      uz * fx - ux * fz, ux * fy - uy * fx)
-        n = sqrt(w * w + x * x + y * y + z * z)
-        if n < 1e-9:
-            return
-        w, x, y, z = w / n, x / n, y / n, z / n
-        # The world-from-torso attitude composed with q_b^-1: the measured up maps to z.
-        a, b, c, d = self.q
-        self.q = (a * w + b * x + c * y + d * z, -a * x + b * w - c * z + d * y,
-                  -a * y + b * z + c * w - d * x, -a * z - b * y + c * x + d * w)
-        self._lost_s = 0.0
-
     def rotate_heading(self, angle_rad: float) -> None:
         """Turn the attitude about the world vertical by `angle_rad` [rad]."""
         c, s = np.cos(0.5 * angle_rad), np.sin(0.5 * angle_rad)
@@ -165,59 +162,103 @@ class AttitudeFilter:
         in the torso frame, the IMU's own acceleration in the world by the kinematics
         [m/s^2], and the yaw rate the wheels measure [rad/s] (None: not known), and
         whether they stand still."""
-        c = self.config
-        bx, by, bz = self.bias
-        gx, gy, gz = gyro_radps.tolist()
-        gx, gy, gz = gx - bx, gy - by, gz - bz
-        self.rate = (gx, gy, gz)
-        ux, uy, uz = self.up()
-        # Accelerometer: the specific force less the kinematic acceleration is gravity's
-        # reaction, straight up; e = measured x estimated vertical pulls them together.
-        ax, ay, az = accel_mps2.tolist()
-        kx, ky, kz = self.to_body(accel_world_mps2)
-        fx, fy, fz = ax - kx, ay - ky, az - kz
-        norm = sqrt(fx * fx + fy * fy + fz * fz)
-        ex = ey = ez = 0.0
-        if abs(norm - GRAVITY_MPS2) < c.accel_gate_mps2:
-            fx, fy, fz = fx / norm, fy / norm, fz / norm
-            if fx * ux + fy * uy + fz * uz < self._realign_cos:
-                self._lost_s += dt_s
-                if self._lost_s >= c.realign_s:
-                    self._realign((fx, fy, fz))
-                    ux, uy, uz = self.up()
-            else:
-                self._lost_s = 0.0
-            ex, ey, ez = fy * uz - fz * uy, fz * ux - fx * uz, fx * uy - fy * ux
-            ki = c.bias_gain_radps2 * dt_s
-            bx, by, bz = bx - ki * ex, by - ki * ey, bz - ki * ez
-            kp = c.tilt_gain_radps
-            ex, ey, ez = kp * ex, kp * ey, kp * ez
-        # Both yaw rates low-passed alike before they are compared: the wheels' is noisy
-        # (quantised encoders, the legs' scissoring). Compared only once the wheels' has
-        # been known for a few time constants of the low-pass; gated on the gyro's rate
-        # (gating on a noisy reading biases what it lets by); a difference larger than any
-        # bias is a slip or a transient (a turn's start, the tyres' scrub): left out.
-        a = dt_s / c.compare_time_s
-        self._vertical += a * (ux * gx + uy * gy + uz * gz - self._vertical)
-        if wheel_yaw_rate_radps is None:
-            self._wheel, self._known_s = self._vertical, 0.0
-        else:
-            self._wheel += a * (wheel_yaw_rate_radps - self._wheel)
-            self._known_s += dt_s
-            d = self._vertical - self._wheel
-            if self._known_s > 3.0 * c.compare_time_s and \
-                    abs(self._vertical) < c.still_rate_radps and abs(d) < c.bias_step_radps:
-                k = d * dt_s / (c.still_bias_time_s if still else c.heading_bias_time_s)
-                bx, by, bz = bx + k * ux, by + k * uy, bz + k * uz
+        st = self._state
+        st[4:7] = self.bias
+        kx, ky, kz = accel_world_mps2
+        attitude_step(dt_s, gyro_radps, accel_mps2, kx, ky, kz,
+                      np.nan if wheel_yaw_rate_radps is None else wheel_yaw_rate_radps,
+                      still, st, self._gains)
+        w, x, y, z, bx, by, bz, gx, gy, gz = st[:10].tolist()
+        self._q = (w, x, y, z)
         self.bias = [bx, by, bz]
-        wx, wy, wz = gx + ex, gy + ey, gz + ez
-        # q <- q (x) exp(omega dt / 2), to first order, renormalised.
-        h = 0.5 * dt_s
-        w, x, y, z = self.q
-        w, x, y, z = (w - h * (x * wx + y * wy + z * wz), x + h * (w * wx + y * wz - z * wy),
-                      y + h * (w * wy + z * wx - x * wz), z + h * (w * wz + x * wy - y * wx))
-        n = sqrt(w * w + x * x + y * y + z * z)
-        self.q = (w / n, x / n, y / n, z / n)
+        self.rate = (gx, gy, gz)
+
+
+_STATE = 14
+"""Entries of the filter's state (`AttitudeFilter._state`)."""
+
+
+@numba.njit(cache=True)
+def attitude_step(dt_s: float, gyro_radps: np.ndarray, accel_mps2: np.ndarray, kx: float,
+                  ky: float, kz: float, wheel_yaw_rate_radps: float, still: bool,
+                  state: np.ndarray, gains: np.ndarray) -> None:
+    """`AttitudeFilter.update` on its `state` in place (`AttitudeFilter._state`), the
+    config as `AttitudeFilter._gains`; (kx, ky, kz) the kinematic acceleration in the
+    world [m/s^2], the wheels' yaw rate NaN when not known. `NUMBA_DISABLE_JIT=1` runs
+    it as Python."""
+    kp, kb, realign_cos, realign_s, gate = gains[0], gains[1], gains[2], gains[3], gains[4]
+    heading_tau, still_tau, still_rate, compare_s, step = (gains[5], gains[6], gains[7],
+                                                           gains[8], gains[9])
+    g = gains[10]
+    w, x, y, z = state[0], state[1], state[2], state[3]
+    bx, by, bz = state[4], state[5], state[6]
+    vertical, wheel, lost_s, known_s = state[10], state[11], state[12], state[13]
+    gx, gy, gz = gyro_radps[0] - bx, gyro_radps[1] - by, gyro_radps[2] - bz
+    state[7], state[8], state[9] = gx, gy, gz
+    ux, uy, uz = 2.0 * (x * z - w * y), 2.0 * (y * z + w * x), 1.0 - 2.0 * (x * x + y * y)
+    # Accelerometer: the specific force less the kinematic acceleration is gravity's
+    # reaction, straight up; e = measured x estimated vertical pulls them together. The
+    # kinematic acceleration into the torso frame, R^T k.
+    r00, r01, r02 = 1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)
+    r10, r11, r12 = 2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)
+    r20, r21, r22 = 2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)
+    fx = accel_mps2[0] - (r00 * kx + r10 * ky + r20 * kz)
+    fy = accel_mps2[1] - (r01 * kx + r11 * ky + r21 * kz)
+    fz = accel_mps2[2] - (r02 * kx + r12 * ky + r22 * kz)
+    norm = sqrt(fx * fx + fy * fy + fz * fz)
+    ex = ey = ez = 0.0
+    if abs(norm - g) < gate:
+        fx, fy, fz = fx / norm, fy / norm, fz / norm
+        if fx * ux + fy * uy + fz * uz < realign_cos:
+            lost_s += dt_s
+            if lost_s >= realign_s:
+                # Re-aligned: the attitude turned by the least rotation that puts its
+                # vertical at the measured one (q_b, torso frame), the heading kept.
+                qw, qx = 1.0 + ux * fx + uy * fy + uz * fz, uy * fz - uz * fy
+                qy, qz = uz * fx - ux * fz, ux * fy - uy * fx
+                n = sqrt(qw * qw + qx * qx + qy * qy + qz * qz)
+                if n >= 1e-9:
+                    qw, qx, qy, qz = qw / n, qx / n, qy / n, qz / n
+                    # The world-from-torso attitude composed with q_b^-1.
+                    w, x, y, z = (w * qw + x * qx + y * qy + z * qz,
+                                  -w * qx + x * qw - y * qz + z * qy,
+                                  -w * qy + x * qz + y * qw - z * qx,
+                                  -w * qz - x * qy + y * qx + z * qw)
+                    lost_s = 0.0
+                    ux = 2.0 * (x * z - w * y)
+                    uy = 2.0 * (y * z + w * x)
+                    uz = 1.0 - 2.0 * (x * x + y * y)
+        else:
+            lost_s = 0.0
+        ex, ey, ez = fy * uz - fz * uy, fz * ux - fx * uz, fx * uy - fy * ux
+        ki = kb * dt_s
+        bx, by, bz = bx - ki * ex, by - ki * ey, bz - ki * ez
+        ex, ey, ez = kp * ex, kp * ey, kp * ez
+    # Both yaw rates low-passed alike before they are compared: the wheels' is noisy
+    # (quantised encoders, the legs' scissoring). Compared only once the wheels' has
+    # been known for a few time constants of the low-pass; gated on the gyro's rate
+    # (gating on a noisy reading biases what it lets by); a difference larger than any
+    # bias is a slip or a transient (a turn's start, the tyres' scrub): left out.
+    a = dt_s / compare_s
+    vertical += a * (ux * gx + uy * gy + uz * gz - vertical)
+    if isnan(wheel_yaw_rate_radps):
+        wheel, known_s = vertical, 0.0
+    else:
+        wheel += a * (wheel_yaw_rate_radps - wheel)
+        known_s += dt_s
+        d = vertical - wheel
+        if known_s > 3.0 * compare_s and abs(vertical) < still_rate and abs(d) < step:
+            k = d * dt_s / (still_tau if still else heading_tau)
+            bx, by, bz = bx + k * ux, by + k * uy, bz + k * uz
+    wx, wy, wz = gx + ex, gy + ey, gz + ez
+    # q <- q (x) exp(omega dt / 2), to first order, renormalised.
+    h = 0.5 * dt_s
+    w, x, y, z = (w - h * (x * wx + y * wy + z * wz), x + h * (w * wx + y * wz - z * wy),
+                  y + h * (w * wy + z * wx - x * wz), z + h * (w * wz + x * wy - y * wx))
+    n = sqrt(w * w + x * x + y * y + z * z)
+    state[0], state[1], state[2], state[3] = w / n, x / n, y / n, z / n
+    state[4], state[5], state[6] = bx, by, bz
+    state[10], state[11], state[12], state[13] = vertical, wheel, lost_s, known_s
 
 
 def _unit(v: list[float]) -> tuple[float, float, float]:
