@@ -3,7 +3,8 @@ Pinocchio, the dynamics library it stands in for on the per-cycle path: the body
 and its velocity in Sigma_w, the axle's place, heading and velocity, the wheels' spins
 and the joints' rotations to 1e-12 over random attitudes, postures and rates; and
 everything still computed by Pinocchio after it (its `data`, the pendulum, the support
-torques, the CoM Jacobian, frame positions) as after a Pinocchio update."""
+torques, the CoM Jacobian, frame positions) as after a Pinocchio update; the pendulum's
+inertias (12)-(14) from the kernel's placements as Pinocchio's composite inertia."""
 
 from __future__ import annotations
 
@@ -15,7 +16,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from wheelleg.robot.dynamics import Dynamics
+from wheelleg.robot.dynamics import Dynamics, Pendulum
 from wheelleg.robot.joints import N_ACTUATED
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
@@ -56,6 +57,20 @@ class PinocchioDynamics(Dynamics):
 
     def rotation(self, joint_id: int) -> np.ndarray:
         return self._data.oMi[joint_id].rotation
+
+    def pendulum(self) -> Pendulum:
+        m, d = self.model, self._data
+        pin.ccrba(m, d, self.q, self.v)
+        body = pin.SE3(np.eye(3), d.com[0]).act(d.Ig)
+        for j in self.wheel_joint_ids:
+            body = body - d.oMi[j].act(m.inertias[j])
+        (Ixx, Ixy, _), (_, Iyy, _), (_, _, Izz) = body.inertia
+        c, s = self._heading
+        I_axle = s * s * Ixx - 2 * s * c * Ixy + c * c * Iyy
+        px, _, pz = self.body_com()
+        M = self.body_mass_kg
+        return Pendulum(h_m=np.hypot(px, pz), I_theta_kgm2=I_axle + M * (px * px + pz * pz),
+                        I_gamma_kgm2=Izz + M * px * px, com_m=self.body_com())
 
 
 def _states(n: int, seed: int = 0):
@@ -105,10 +120,10 @@ def check(n: int) -> None:
         for j in range(1, dyn.model.njoints):
             _close(dyn.rotation(j), ref.rotation(j), f"joint {j}'s rotation")
         # What Pinocchio computes after the update reads the state the kernel set.
+        p, r = dyn.pendulum(), ref.pendulum()
+        _close((p.h_m, p.I_theta_kgm2, p.I_gamma_kgm2), (r.h_m, r.I_theta_kgm2,
+               r.I_gamma_kgm2), "pendulum")
         if gyro is None:
-            p, r = dyn.pendulum(), ref.pendulum()
-            _close((p.h_m, p.I_theta_kgm2, p.I_gamma_kgm2), (r.h_m, r.I_theta_kgm2,
-                   r.I_gamma_kgm2), "pendulum")
             _close(dyn.support_torques(["left_wheel", "right_wheel"])[0],
                    ref.support_torques(["left_wheel", "right_wheel"])[0], "support torques")
             _close(dyn.com_jacobian(), ref.com_jacobian(), "CoM Jacobian")

@@ -28,12 +28,10 @@ from scipy.linalg import lapack
 from wheelleg.robot.joints import ACTUATED
 from wheelleg.robot.params import DEFAULT, RobotParams
 from wheelleg.robot.tree import RobotTree, build_tree
-from wheelleg.robot.tree_kinematics import TreeArrays, tree_kinematics
+from wheelleg.robot.tree_kinematics import TreeArrays, composite_inertia, tree_kinematics
 
 _LOCAL_WORLD_ALIGNED = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 _EPS = float(np.finfo(float).eps)
-_IDENTITY = np.eye(3)
-_IDENTITY.setflags(write=False)
 
 
 def _joint_model(axis: tuple[float, float, float]) -> pin.JointModel:
@@ -140,8 +138,7 @@ class Dynamics:
         m = self.model
         self.total_mass_kg = float(pin.computeTotalMass(m))
         self.wheel_joint_ids = [m.getJointId(f"{s}_wheel") for s in params.sides]
-        self._wheel_inertias = [(j, m.inertias[j].copy()) for j in self.wheel_joint_ids]
-        self.wheel_mass_kg = float(sum(inertia.mass for _, inertia in self._wheel_inertias))
+        self.wheel_mass_kg = float(sum(m.inertias[j].mass for j in self.wheel_joint_ids))
         self.body_mass_kg = self.total_mass_kg - self.wheel_mass_kg
         # Columns of the actuated joints in the Pinocchio velocity vector.
         self.v_index = np.array([m.idx_vs[m.getJointId(n)] for n in ACTUATED])
@@ -173,6 +170,7 @@ class Dynamics:
         self._select = np.concatenate((self.wheel_joint_ids, self.q_index, self.v_index))
         self._masses = np.array((self.total_mass_kg, 0.5 * self.wheel_mass_kg,
                                  self.body_mass_kg))
+        self._inertia = np.zeros(13)
         self._out = np.zeros(19)
         self._out[16:] = self._masses
         self._no_rate = np.zeros(3)
@@ -272,15 +270,12 @@ class Dynamics:
         return self._com_velocity
 
     def pendulum(self) -> Pendulum:
-        """h, I_theta, I_gamma of the current posture, by (12)-(14)."""
-        m, d = self.model, self._data  # ccrba computes the placements and CoM it reads
-        pin.ccrba(m, d, self.q, self.v)
-        body = pin.SE3(_IDENTITY, d.com[0]).act(d.Ig)
-        oMi = d.oMi
-        for j, inertia in self._wheel_inertias:
-            body = body - oMi[j].act(inertia)
+        """h, I_theta, I_gamma of the current posture, by (12)-(14): the body's inertia
+        from the kernel's placements (`tree_kinematics.composite_inertia`)."""
+        inertia = self._inertia
+        composite_inertia(self._tree.body, self._frames, self._select[:2], inertia)
         # Rotational inertia at the body CoM about Sigma_w's y (the axle) and z axes.
-        (Ixx, Ixy, _), (_, Iyy, _), (_, _, Izz) = body.inertia.tolist()
+        Ixx, Ixy, Iyy, Izz = inertia[[4, 5, 8, 12]].tolist()
         c, s = self._heading
         I_axle = s * s * Ixx - 2 * s * c * Ixy + c * c * Iyy
         p = self.body_com()

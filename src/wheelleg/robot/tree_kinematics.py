@@ -35,10 +35,11 @@ class TreeArrays:
         vector and in the velocity vector."""
         data = model.createData()
         pin.computeJointJacobians(model, data, pin.neutral(model))
-        self.body = np.zeros((n, 19))
-        """(n, 19): each joint's placement in its parent's frame, rotation (9, by rows)
+        self.body = np.zeros((n, 28))
+        """(n, 28): each joint's placement in its parent's frame, rotation (9, by rows)
         and translation (3) [m]; its axis in its own frame (3, unit; zero for the root);
-        the mass it carries [kg] and that mass's CoM in its frame (3) [m]."""
+        the mass it carries [kg], that mass's CoM in its frame (3) [m] and its
+        rotational inertia about that CoM in its frame (9, by rows) [kg m^2]."""
         for i in range(n):
             placement, inertia = model.jointPlacements[i], model.inertias[i]
             row = self.body[i]
@@ -49,6 +50,7 @@ class TreeArrays:
                 row[12:15] = J[3:, model.idx_vs[i]]
             row[15] = inertia.mass
             row[16:19] = inertia.lever
+            row[19:28] = inertia.inertia.ravel()
 
     def frames(self) -> np.ndarray:
         """An output array for the kernel: (n + 1, `FRAME_COLUMNS`), the last row the
@@ -144,3 +146,58 @@ def tree_kinematics(q: np.ndarray, v: np.ndarray, index: np.ndarray, body: np.nd
         F[n, 5] += m * (F[i, 17] + wx * cy - wy * cx)
     for a in range(6):
         F[n, a] /= total
+
+
+@numba.njit(cache=True)
+def composite_inertia(body: np.ndarray, frames: np.ndarray, excluded: np.ndarray,
+                      out: np.ndarray) -> None:
+    """Mass properties of the tree less the `excluded` joints' own bodies, placed as in
+    `frames` (`tree_kinematics`'s output, world frame): into `out` (13,) the mass [kg],
+    the CoM (3) [m] and the rotational inertia about it (9, by rows, world axes)
+    [kg m^2]: the sum of each body's R I R^T and its parallel-axis term."""
+    n = body.shape[0]
+    m_total = cx = cy = cz = 0.0
+    for i in range(n):
+        m = body[i, 15]
+        skip = m == 0.0
+        for e in excluded:
+            skip = skip or e == i
+        if skip:
+            continue
+        lx, ly, lz = body[i, 16], body[i, 17], body[i, 18]
+        m_total += m
+        cx += m * (frames[i, 9] + frames[i, 0] * lx + frames[i, 1] * ly + frames[i, 2] * lz)
+        cy += m * (frames[i, 10] + frames[i, 3] * lx + frames[i, 4] * ly + frames[i, 5] * lz)
+        cz += m * (frames[i, 11] + frames[i, 6] * lx + frames[i, 7] * ly + frames[i, 8] * lz)
+    cx, cy, cz = cx / m_total, cy / m_total, cz / m_total
+    out[:] = 0.0
+    out[0], out[1], out[2], out[3] = m_total, cx, cy, cz
+    RI = np.empty((3, 3))
+    for i in range(n):
+        m = body[i, 15]
+        skip = m == 0.0
+        for e in excluded:
+            skip = skip or e == i
+        if skip:
+            continue
+        lx, ly, lz = body[i, 16], body[i, 17], body[i, 18]
+        d = np.empty(3)
+        for a in range(3):
+            d[a] = (frames[i, 9 + a] + frames[i, 3 * a] * lx + frames[i, 3 * a + 1] * ly
+                    + frames[i, 3 * a + 2] * lz)
+        d[0] -= cx
+        d[1] -= cy
+        d[2] -= cz
+        dd = d[0] * d[0] + d[1] * d[1] + d[2] * d[2]
+        for a in range(3):  # R I
+            for b in range(3):
+                acc = 0.0
+                for c in range(3):
+                    acc += frames[i, 3 * a + c] * body[i, 19 + 3 * c + b]
+                RI[a, b] = acc
+        for a in range(3):  # R I R^T + m (|d|^2 1 - d d^T)
+            for b in range(3):
+                acc = 0.0
+                for c in range(3):
+                    acc += RI[a, c] * frames[i, 3 * b + c]
+                out[4 + 3 * a + b] += acc + m * ((dd if a == b else 0.0) - d[a] * d[b])
