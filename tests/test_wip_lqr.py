@@ -17,15 +17,18 @@ import pytest
 from scipy.linalg import solve_continuous_lyapunov
 
 from wheelleg.control.lqr import (
+    _FULL,
+    _LYAP_C,
+    _LYAP_T,
     DEFAULT_WEIGHTS,
     GainSchedule,
     LqrWeights,
-    _pitch_lyapunov,
     assemble_gain,
     exact_gain,
     lqr,
     yaw_gain,
 )
+from wheelleg.control.pitch_newton import pitch_lyapunov
 from wheelleg.models.wheeled_inverted_pendulum import (
     INPUT_SPLIT,
     SPLIT,
@@ -369,6 +372,15 @@ def test_lqr_solves_the_continuous_riccati_equation():
     residual = A.T @ P + P @ A - P @ B @ np.linalg.solve(R, B.T @ P) + Q
     assert np.abs(residual).max() < 1e-8 * np.abs(P).max()
     np.testing.assert_allclose(K, np.linalg.solve(R, B.T @ P))
+
+
+def _pitch_lyapunov(Ac_free: np.ndarray, S_triu: np.ndarray) -> np.ndarray | None:
+    P = np.empty((4, 4))
+    try:
+        ok = pitch_lyapunov(np.ascontiguousarray(Ac_free), S_triu, _LYAP_C, _LYAP_T, _FULL, P)
+    except np.linalg.LinAlgError:  # singular: no unique P
+        return None
+    return P if ok else None
 
 
 def test_pitch_lyapunov_solves_and_certifies_stability():

@@ -21,8 +21,8 @@ from math import sqrt
 
 import numpy as np
 from scipy.linalg import solve_continuous_are
-from scipy.linalg.lapack import dgesv, dpotrf
 
+from wheelleg.control.pitch_newton import pitch_newton
 from wheelleg.models.wheeled_inverted_pendulum import (
     INPUT_SPLIT,
     SPLIT,
@@ -161,7 +161,7 @@ def assemble_gain(K_pitch: np.ndarray, K_yaw: np.ndarray | tuple[float, float]) 
 # triangle: L(Ac) p = -S[_TRIU]. L is linear in Ac, and rows 0, 1 of Ac are the same
 # kinematics (d theta/dt = dtheta, d phi_s/dt = dphi_s) whatever the model and gain, so
 # L = C + Ac[2:].ravel() @ T with C, T computed once: one small matrix product and one
-# 10x10 LAPACK solve per Newton step, without numpy.linalg's per-call overhead.
+# 10x10 solve per Newton step (`control/pitch_newton.py`, compiled).
 _TRIU = np.triu_indices(4)
 
 
@@ -191,20 +191,6 @@ def _lyapunov_tensors() -> tuple[np.ndarray, np.ndarray]:
 
 
 _LYAP_C, _LYAP_T = _lyapunov_tensors()
-
-
-def _pitch_lyapunov(Ac_free: np.ndarray, S_triu: np.ndarray) -> np.ndarray | None:
-    """P (4, 4) solving Ac^T P + P Ac + S = 0 for the pitch closed loop whose rows 2, 3
-    are `Ac_free` (2, 4), S given by its upper triangle `S_triu` (10,); None unless P is
-    positive definite, which (S being positive definite) holds exactly when Ac is
-    Hurwitz."""
-    L = (_LYAP_C + Ac_free.ravel() @ _LYAP_T).reshape(10, 10)
-    _, _, p, info = dgesv(L, -S_triu)
-    if info != 0:
-        return None
-    P = p[_FULL].reshape(4, 4)
-    _, info = dpotrf(P)
-    return P if info == 0 else None
 
 
 class GainSchedule:
@@ -270,20 +256,13 @@ class GainSchedule:
 
     def _pitch_newton(self, A_free: np.ndarray, b: np.ndarray) -> np.ndarray | None:
         """Warm Newton-Kleinman on the pitch ARE of rows 2, 3 of A (2, 4) and B (2,); None
-        when it does not certify."""
-        K = self._K_pitch
-        r = self._r_p
+        when it does not certify (`pitch_newton.pitch_newton`)."""
+        K = np.empty(4)
         rows, cols = _TRIU
-        tol2 = self.step_tol**2
-        for _ in range(self.max_newton):
-            self.last_steps += 1
-            # S = Q + K^T R K, upper triangle only.
-            P = _pitch_lyapunov(A_free - b[:, None] * K, self._q_triu + r * K[rows] * K[cols])
-            if P is None:
-                return None
-            K_next = (b @ P[2:]) / r
-            step = K_next - K
-            if step @ step <= tol2 * (K_next @ K_next):
-                return K_next
-            K = K_next
-        return None
+        try:
+            converged, self.last_steps = pitch_newton(
+                self._K_pitch, A_free, b, self._r_p, self._q_triu, rows, cols, _LYAP_C,
+                _LYAP_T, _FULL, self.step_tol**2, self.max_newton, K)
+        except np.linalg.LinAlgError:  # a singular Lyapunov equation: no certificate
+            self.last_steps, converged = self.max_newton, False
+        return K if converged else None
