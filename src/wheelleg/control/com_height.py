@@ -48,8 +48,9 @@ simulator's exact attitude it was within 1.5 mm, bounded by the loaded rolling r
 from __future__ import annotations
 
 from dataclasses import dataclass
-from math import atan2, exp, pi, sqrt
+from math import exp, pi, sqrt
 
+import numba
 import numpy as np
 from scipy.signal import bilinear_zpk, butter, zpk2sos
 
@@ -99,31 +100,6 @@ class ComHeightConfig:
     """Time constant of the carried body mass's low-pass [s]."""
 
 
-class _Filter:
-    """A cascade of second-order sections on plain floats (direct form II transposed):
-    a few microseconds per sample, which numpy's per-call cost would be."""
-
-    def __init__(self, sos: np.ndarray) -> None:
-        self.sections = [tuple(float(c) for c in row) for row in sos]
-        self.state = [[0.0, 0.0] for _ in self.sections]
-
-    def reset(self, x: float) -> None:
-        """Start at rest at the constant input `x` (its steady state)."""
-        for s, (b0, b1, b2, _, a1, a2) in zip(self.state, self.sections, strict=True):
-            y = x * (b0 + b1 + b2) / (1.0 + a1 + a2)
-            s[0] = y - b0 * x
-            s[1] = b2 * x - a2 * y
-            x = y
-
-    def __call__(self, x: float) -> float:
-        for s, (b0, b1, b2, _, a1, a2) in zip(self.state, self.sections, strict=True):
-            y = b0 * x + s[0]
-            s[0] = b1 * x - a1 * y + s[1]
-            s[1] = b2 * x - a2 * y
-            x = y
-        return x
-
-
 def band_filters(config: ComHeightConfig, dt_s: float) -> tuple[np.ndarray, ...]:
     """Second-order sections of the band-pass H(s) (a 4th-order Butterworth around
     `sway_hz`), of H(s)/s (a rate in, an angle out) and H(s)/s^2 (an acceleration in,
@@ -138,7 +114,8 @@ def band_filters(config: ComHeightConfig, dt_s: float) -> tuple[np.ndarray, ...]
 
 class ComHeightIdentifier:
     """e_z, the true body CoM height minus the model's at the current posture [m];
-    `update` once per control cycle after the estimator's."""
+    `update` once per control cycle after the estimator's. Each update is one compiled
+    kernel (`com_height_step`) on the identifier's packed state."""
 
     def __init__(self, dynamics: Dynamics, config: ComHeightConfig | None = None,
                  dt_s: float = 0.001) -> None:
@@ -146,25 +123,31 @@ class ComHeightIdentifier:
         self.config = c = config or ComHeightConfig()
         self.dt = dt_s
         position, rate, acceleration = band_filters(c, dt_s)
-        self._x = _Filter(position)      # axle + model CoM [m]
-        self._pitch = _Filter(position)  # pitch from the attitude [rad]
-        self._rate = _Filter(rate)       # pitch from the gyro [rad]
-        self._acc = _Filter(acceleration)  # CoM from the force [m]
-        m = dynamics.model
-        self._calves = [m.getJointId(f"{s}_knee") for s in dynamics.params.sides]
-        self._lam = exp(-dt_s / c.memory_s)
-        self._lam_moving = exp(-dt_s / c.moving_memory_s)
-        self._rms_lam = exp(-dt_s / (0.5 / c.sway_hz))
-        self._prior = c.prior_s / dt_s * c.min_pitch_rms_rad**2
+        # The four filters' sections, in order: axle + model CoM [m], pitch from the
+        # attitude [rad] (both position), pitch from the gyro [rad] (rate), CoM from the
+        # force [m] (acceleration); padded with pass-through sections to one length.
+        n = max(len(position), len(rate), len(acceleration))
+        self._sos = np.tile(np.array((1.0, 0.0, 0.0, 1.0, 0.0, 0.0)), (4, n, 1))
+        for k, sos in enumerate((position, position, rate, acceleration)):
+            self._sos[k, :len(sos)] = sos
+        self._filters = np.zeros((4, n, 2))
+        """The filters' states (direct form II transposed)."""
+        self._calves = [dynamics.model.getJointId(f"{s}_knee") for s in dynamics.params.sides]
+        self._gains = np.array((
+            dt_s, c.rolling_radius_m, GRAVITY_MPS2, dynamics.body_mass_kg, c.mass_tau_s,
+            c.warmup_s, c.residual_max_m, c.hold_s, c.min_pitch_rms_rad**2,
+            exp(-dt_s / c.memory_s), exp(-dt_s / c.moving_memory_s),
+            exp(-dt_s / (0.5 / c.sway_hz)), c.prior_s / dt_s * c.min_pitch_rms_rad**2,
+            c.offset_max_m, IDX["phi_left_rad"], IDX["phi_right_rad"], IDX["com_x_m"],
+            IDX["com_z_m"]))
+        self._state = np.zeros(_STATE)
+        self._inputs = np.zeros(7)
         self.reset()
 
     def reset(self) -> None:
         """Forget everything (a new start)."""
-        self._started = False
-        self._last: tuple[float, float, float, float] | None = None
-        self._szz = self._szr = 0.0
-        self._pitch_ms = 0.0
-        self._hold_until = 0.0
+        self._state[:] = 0.0
+        self._state[_MASS] = self.dyn.body_mass_kg
         self.mass_kg = self.dyn.body_mass_kg
         """Body mass carried by the wheels [kg], from the ankle forces."""
         self.offset_m = 0.0
@@ -180,67 +163,127 @@ class ComHeightIdentifier:
         cycle's), the estimated torso attitude `quat_wxyz` (w, x, y, z, world from torso)
         and bias-corrected gyro rate `gyro_radps` [rad/s] (`control/attitude.py`),
         `moving` when the stance is changing; returns `offset_m`."""
-        c, dyn = self.config, self.dyn
-        t = observation.time_s
-        cos_h, sin_h = dyn.heading
-        # The calves' forces on the wheels, Sigma_w x and z.
-        fx = fz = 0.0
-        for k, jid in enumerate(self._calves):
-            R = dyn.rotation(jid)
-            f = R @ observation.ankle_force_n[k]
-            fx += cos_h * f[0] + sin_h * f[1]
-            fz += f[2]
-        # The torso's pitch about Sigma_w's y axis, and its rate from the gyro.
-        w, qx, qy, qz = quat_wxyz.tolist()
-        zx = 2.0 * (qx * qz + w * qy)
-        zy = 2.0 * (qy * qz - w * qx)
-        zz = 1.0 - 2.0 * (qx * qx + qy * qy)
-        pitch = atan2(cos_h * zx + sin_h * zy, zz)
-        gx, gy, gz = gyro_radps
-        # World angular velocity R g, then its component about Sigma_w y = (-s, c, 0).
-        r00, r01, r02 = 1 - 2 * (qy * qy + qz * qz), 2 * (qx * qy - w * qz), 2 * (qx * qz + w * qy)
-        r10, r11, r12 = 2 * (qx * qy + w * qz), 1 - 2 * (qx * qx + qz * qz), 2 * (qy * qz - w * qx)
-        rate = -sin_h * (r00 * gx + r01 * gy + r02 * gz) + cos_h * (r10 * gx + r11 * gy + r12 * gz)
-        axle_m = c.rolling_radius_m * 0.5 * (x[IDX["phi_left_rad"]] + x[IDX["phi_right_rad"]])
-        px, pz = float(x[IDX["com_x_m"]]), float(x[IDX["com_z_m"]])
-        if -fz > 0.5 * GRAVITY_MPS2 * dyn.body_mass_kg:  # on its wheels
-            k = self.dt / c.mass_tau_s
-            self.mass_kg += k * (-fz / GRAVITY_MPS2 - self.mass_kg)
-        acc = -fx / self.mass_kg
-        if not self._started:
-            self._started = True
-            self._hold_until = t + c.warmup_s
-            self._x.reset(axle_m + px)
-            self._pitch.reset(pitch)
-            self._rate.reset(0.0)
-            self._acc.reset(0.0)
-        # The force sensors' reading comes from the physics step before the other
-        # sensors': pair it with the last cycle's kinematics.
-        kin = self._last or (axle_m + px, pitch, rate, pz)
-        self._last = (axle_m + px, pitch, rate, pz)
-        X_com = self._acc(acc)
-        B_att = self._pitch(kin[1])
-        B = self._rate(kin[2])
-        # Where the model puts the CoM, its turn taken from the gyro, not the attitude.
-        X_model = self._x(kin[0]) - (kin[3] + c.rolling_radius_m) * (B_att - B)
-        r = X_com - X_model
-        self._pitch_ms = self._rms_lam * self._pitch_ms + (1 - self._rms_lam) * B * B
-        self.learning = False
-        if moving:
-            self.learned_s = 0.0
-        if abs(r - self.offset_m * B) > c.residual_max_m:
-            self._hold_until = t + c.hold_s
-        elif t >= self._hold_until and self._pitch_ms > c.min_pitch_rms_rad**2:
-            lam = self._lam_moving if moving else self._lam
-            self._szz = lam * self._szz + B * B
-            self._szr = lam * self._szr + B * r
-            e = self._szr / (self._szz + self._prior)
-            self.offset_m = min(max(e, -c.offset_max_m), c.offset_max_m)
-            self.learning = True
-            self.learned_s += self.dt
+        dyn, inputs, st = self.dyn, self._inputs, self._state
+        inputs[0] = observation.time_s
+        inputs[1], inputs[2] = dyn.heading
+        inputs[3:6] = gyro_radps
+        inputs[6] = moving
+        left, right = self._calves
+        com_height_step(inputs, observation.ankle_force_n, dyn.rotation(left),
+                        dyn.rotation(right), quat_wxyz, x, st, self._sos, self._filters,
+                        self._gains)
+        self.mass_kg, self.offset_m, learning, self.learned_s = st[_MASS:_MASS + 4].tolist()
+        self.learning = learning != 0.0
         return self.offset_m
 
     @property
     def pitch_rms_rad(self) -> float:
         """RMS of the band-passed pitch, the motion the identifier sees [rad]."""
-        return sqrt(self._pitch_ms)
+        return sqrt(self._state[_PITCH_MS])
+
+
+_STATE = 14
+"""The identifier's state (`ComHeightIdentifier._state`): started, the last cycle's
+kinematics known, those kinematics (axle + model CoM [m], pitch [rad], pitch rate
+[rad/s], model CoM height [m]), the least-squares sums, the band-passed pitch's mean
+square, the time samples are held until [s], then the body mass [kg], the offset [m],
+learning and the time learned [s]."""
+_PITCH_MS, _MASS = 8, 10
+
+
+@numba.njit(cache=True)
+def _filter(sos: np.ndarray, state: np.ndarray, x: float) -> float:
+    """One sample through second-order sections `sos` (n, 6), states `state` (n, 2)."""
+    for k in range(sos.shape[0]):
+        y = sos[k, 0] * x + state[k, 0]
+        state[k, 0] = sos[k, 1] * x - sos[k, 4] * y + state[k, 1]
+        state[k, 1] = sos[k, 2] * x - sos[k, 5] * y
+        x = y
+    return x
+
+
+@numba.njit(cache=True)
+def _filter_reset(sos: np.ndarray, state: np.ndarray, x: float) -> None:
+    """Start the sections at rest at the constant input `x` (its steady state)."""
+    for k in range(sos.shape[0]):
+        b0, b1, b2, a1, a2 = sos[k, 0], sos[k, 1], sos[k, 2], sos[k, 4], sos[k, 5]
+        y = x * (b0 + b1 + b2) / (1.0 + a1 + a2)
+        state[k, 0] = y - b0 * x
+        state[k, 1] = b2 * x - a2 * y
+        x = y
+
+
+@numba.njit(cache=True)
+def com_height_step(inputs: np.ndarray, ankle_force_n: np.ndarray, R_left: np.ndarray,
+                    R_right: np.ndarray, quat_wxyz: np.ndarray, x: np.ndarray,
+                    state: np.ndarray, sos: np.ndarray, filters: np.ndarray,
+                    gains: np.ndarray) -> None:
+    """`ComHeightIdentifier.update` on its `state` in place: `inputs` the time [s],
+    Sigma_w's heading (cos, sin), the gyro rate (3) [rad/s] and moving (0/1); the calves'
+    rotations `R_left`, `R_right`; `gains` as `ComHeightIdentifier._gains`.
+    `NUMBA_DISABLE_JIT=1` runs it as Python."""
+    t, cos_h, sin_h = inputs[0], inputs[1], inputs[2]
+    gx, gy, gz, moving = inputs[3], inputs[4], inputs[5], inputs[6] != 0.0
+    dt, rolling, g, body_mass, mass_tau = gains[0], gains[1], gains[2], gains[3], gains[4]
+    warmup, residual_max, hold, min_ms = gains[5], gains[6], gains[7], gains[8]
+    lam_fixed, lam_moving, rms_lam, prior, offset_max = (gains[9], gains[10], gains[11],
+                                                         gains[12], gains[13])
+    # The calves' forces on the wheels, Sigma_w x and z.
+    fx = fz = 0.0
+    for k in range(2):
+        R = R_left if k == 0 else R_right
+        a, b, c = ankle_force_n[k, 0], ankle_force_n[k, 1], ankle_force_n[k, 2]
+        fx += cos_h * (R[0, 0] * a + R[0, 1] * b + R[0, 2] * c) + sin_h * (
+            R[1, 0] * a + R[1, 1] * b + R[1, 2] * c)
+        fz += R[2, 0] * a + R[2, 1] * b + R[2, 2] * c
+    # The torso's pitch about Sigma_w's y axis, and its rate from the gyro.
+    w, qx, qy, qz = quat_wxyz[0], quat_wxyz[1], quat_wxyz[2], quat_wxyz[3]
+    zx = 2.0 * (qx * qz + w * qy)
+    zy = 2.0 * (qy * qz - w * qx)
+    zz = 1.0 - 2.0 * (qx * qx + qy * qy)
+    pitch = np.arctan2(cos_h * zx + sin_h * zy, zz)
+    # World angular velocity R g, then its component about Sigma_w y = (-s, c, 0).
+    r00, r01, r02 = 1 - 2 * (qy * qy + qz * qz), 2 * (qx * qy - w * qz), 2 * (qx * qz + w * qy)
+    r10, r11, r12 = 2 * (qx * qy + w * qz), 1 - 2 * (qx * qx + qz * qz), 2 * (qy * qz - w * qx)
+    rate = -sin_h * (r00 * gx + r01 * gy + r02 * gz) + cos_h * (r10 * gx + r11 * gy + r12 * gz)
+    axle_m = rolling * 0.5 * (x[int(gains[14])] + x[int(gains[15])])
+    px, pz = x[int(gains[16])], x[int(gains[17])]
+    mass = state[10]
+    if -fz > 0.5 * g * body_mass:  # on its wheels
+        mass += dt / mass_tau * (-fz / g - mass)
+    acc = -fx / mass
+    if state[0] == 0.0:
+        state[0] = 1.0
+        state[9] = t + warmup
+        _filter_reset(sos[0], filters[0], axle_m + px)
+        _filter_reset(sos[1], filters[1], pitch)
+        _filter_reset(sos[2], filters[2], 0.0)
+        _filter_reset(sos[3], filters[3], 0.0)
+    # The force sensors' reading comes from the physics step before the other
+    # sensors': pair it with the last cycle's kinematics.
+    if state[1] == 0.0:
+        k0, k1, k2, k3 = axle_m + px, pitch, rate, pz
+    else:
+        k0, k1, k2, k3 = state[2], state[3], state[4], state[5]
+    state[1], state[2], state[3], state[4], state[5] = 1.0, axle_m + px, pitch, rate, pz
+    X_com = _filter(sos[3], filters[3], acc)
+    B_att = _filter(sos[1], filters[1], k1)
+    B = _filter(sos[2], filters[2], k2)
+    # Where the model puts the CoM, its turn taken from the gyro, not the attitude.
+    X_model = _filter(sos[0], filters[0], k0) - (k3 + rolling) * (B_att - B)
+    r = X_com - X_model
+    pitch_ms = rms_lam * state[8] + (1 - rms_lam) * B * B
+    offset, learning, learned = state[11], 0.0, state[13]
+    if moving:
+        learned = 0.0
+    if abs(r - offset * B) > residual_max:
+        state[9] = t + hold
+    elif t >= state[9] and pitch_ms > min_ms:
+        lam = lam_moving if moving else lam_fixed
+        state[6] = lam * state[6] + B * B
+        state[7] = lam * state[7] + B * r
+        e = state[7] / (state[6] + prior)
+        offset = min(max(e, -offset_max), offset_max)
+        learning = 1.0
+        learned += dt
+    state[8], state[10], state[11], state[12], state[13] = pitch_ms, mass, offset, learning, learned

@@ -335,10 +335,12 @@ class Estimator:
         drives' law on the measured wheel state), for the prediction over the delay."""
         if self.predictor is None:
             return
-        w = self._wheels
-        tau = cmd.tau_ff[w] + cmd.kp[w] * (cmd.q_ref[w] - obs.q[w]) + cmd.kd[w] * (
-            cmd.dq_ref[w] - obs.dq[w])
-        self.predictor.sent((float(tau[0]), float(tau[1])))
+        # Element by element: numpy's fancy indexing costs ten times the arithmetic.
+        tau_ff, kp, q_ref, kd, dq_ref, q, dq = (cmd.tau_ff, cmd.kp, cmd.q_ref, cmd.kd,
+                                                cmd.dq_ref, obs.q, obs.dq)
+        left, right = (float(tau_ff[i] + kp[i] * (q_ref[i] - q[i]) + kd[i] * (dq_ref[i] - dq[i]))
+                       for i in self._wheels)
+        self.predictor.sent((left, right))
 
     # -- what the controllers ask of it -------------------------------------------------
 
