@@ -4,7 +4,8 @@ and its velocity in Sigma_w, the axle's place, heading and velocity, the wheels'
 and the joints' rotations to 1e-12 over random attitudes, postures and rates; and
 everything still computed by Pinocchio after it (its `data`, the pendulum, the support
 torques, the CoM Jacobian, frame positions) as after a Pinocchio update; the pendulum's
-inertias (12)-(14) from the kernel's placements as Pinocchio's composite inertia."""
+inertias (12)-(14) and the support torques from the kernel's placements as from
+Pinocchio's composite inertia, generalized gravity and Jacobians."""
 
 from __future__ import annotations
 
@@ -16,7 +17,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from wheelleg.robot.dynamics import Dynamics, Pendulum
+from wheelleg.robot.dynamics import Dynamics, Pendulum, least_norm
 from wheelleg.robot.joints import N_ACTUATED
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
@@ -58,6 +59,15 @@ class PinocchioDynamics(Dynamics):
     def rotation(self, joint_id: int) -> np.ndarray:
         return self._data.oMi[joint_id].rotation
 
+    def support_torques(self, feet):
+        m, d = self.model, self._data
+        self._joint_jacobians()
+        g = pin.computeGeneralizedGravity(m, d, self.q)
+        Jz = np.asarray([pin.getJointJacobian(m, d, self._joint_id[foot], _LWA)[2]
+                         for foot in feet])
+        f = least_norm(Jz[:, :6].T, g[:6])
+        return (g - Jz.T @ f)[self.v_index], f
+
     def pendulum(self) -> Pendulum:
         m, d = self.model, self._data
         pin.ccrba(m, d, self.q, self.v)
@@ -71,6 +81,13 @@ class PinocchioDynamics(Dynamics):
         M = self.body_mass_kg
         return Pendulum(h_m=np.hypot(px, pz), I_theta_kgm2=I_axle + M * (px * px + pz * pz),
                         I_gamma_kgm2=Izz + M * px * px, com_m=self.body_com())
+
+
+FEET = (["left_wheel", "right_wheel"],
+        ["left_wheel", "right_wheel", "left_knee", "right_knee"],
+        ["left_wheel", "right_wheel", "left_wrist_wheel", "right_wrist_wheel"])
+"""The stances whose support torques the controllers ask for: balancing, kneeling,
+crawling."""
 
 
 def _states(n: int, seed: int = 0):
@@ -120,12 +137,13 @@ def check(n: int) -> None:
         for j in range(1, dyn.model.njoints):
             _close(dyn.rotation(j), ref.rotation(j), f"joint {j}'s rotation")
         # What Pinocchio computes after the update reads the state the kernel set.
+        for feet in FEET:
+            for a, b in zip(dyn.support_torques(feet), ref.support_torques(feet), strict=True):
+                _close(a, b, f"support torques and forces on {feet}")
         p, r = dyn.pendulum(), ref.pendulum()
         _close((p.h_m, p.I_theta_kgm2, p.I_gamma_kgm2), (r.h_m, r.I_theta_kgm2,
                r.I_gamma_kgm2), "pendulum")
         if gyro is None:
-            _close(dyn.support_torques(["left_wheel", "right_wheel"])[0],
-                   ref.support_torques(["left_wheel", "right_wheel"])[0], "support torques")
             _close(dyn.com_jacobian(), ref.com_jacobian(), "CoM Jacobian")
             _close(dyn.frame_position("left_wrist_wheel"),
                    ref.frame_position("left_wrist_wheel"), "frame position")

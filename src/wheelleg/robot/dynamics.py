@@ -28,7 +28,12 @@ from scipy.linalg import lapack
 from wheelleg.robot.joints import ACTUATED
 from wheelleg.robot.params import DEFAULT, RobotParams
 from wheelleg.robot.tree import RobotTree, build_tree
-from wheelleg.robot.tree_kinematics import TreeArrays, composite_inertia, tree_kinematics
+from wheelleg.robot.tree_kinematics import (
+    TreeArrays,
+    composite_inertia,
+    gravity_and_contacts,
+    tree_kinematics,
+)
 
 _LOCAL_WORLD_ALIGNED = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 _EPS = float(np.finfo(float).eps)
@@ -171,6 +176,8 @@ class Dynamics:
         self._masses = np.array((self.total_mass_kg, 0.5 * self.wheel_mass_kg,
                                  self.body_mass_kg))
         self._inertia = np.zeros(13)
+        self._gravity = np.asarray(m.gravity.linear).copy()
+        self._feet: dict[tuple[str, ...], np.ndarray] = {}
         self._out = np.zeros(19)
         self._out[16:] = self._masses
         self._no_rate = np.zeros(3)
@@ -295,14 +302,17 @@ class Dynamics:
         take the rest of the gravity torques: tau = S (g(q) - sum_i J_i^T f_i z).
         Needs `update` with the attitude.
         """
-        m, d = self.model, self._data  # the Jacobians' pass places the joints
-        self._joint_jacobians()
-        g = pin.computeGeneralizedGravity(m, d, self.q)
+        # Gravity and the feet's vertical Jacobian rows from the kinematics kernel's
+        # placements (`tree_kinematics.gravity_and_contacts`).
         # A foot touches the ground straight below its joint axis (a wheel's axle, the
         # knee pad's centre), where the vertical velocity is the joint origin's: the
         # Jacobian's z row serves for the contact point.
-        Jz = np.asarray([pin.getJointJacobian(m, d, self._joint_id[foot],
-                                              _LOCAL_WORLD_ALIGNED)[2] for foot in feet])
+        ids = self._feet.get(tuple(feet))
+        if ids is None:
+            ids = self._feet[tuple(feet)] = np.array([self._joint_id[f] for f in feet])
+        g, Jz = np.empty(self.model.nv), np.empty((len(feet), self.model.nv))
+        tree = self._tree
+        gravity_and_contacts(tree.index, tree.body, self._frames, self._gravity, ids, g, Jz)
         # Base rows: 6 equations, of which z force, roll and pitch moment carry gravity;
         # four feet or more are statically indeterminate: the least-norm distribution.
         f = least_norm(Jz[:, :6].T, g[:6])

@@ -201,3 +201,67 @@ def composite_inertia(body: np.ndarray, frames: np.ndarray, excluded: np.ndarray
                 for c in range(3):
                     acc += RI[a, c] * frames[i, 3 * b + c]
                 out[4 + 3 * a + b] += acc + m * ((dd if a == b else 0.0) - d[a] * d[b])
+
+
+@numba.njit(cache=True)
+def gravity_and_contacts(index: np.ndarray, body: np.ndarray, frames: np.ndarray,
+                         gravity: np.ndarray, feet: np.ndarray, g_out: np.ndarray,
+                         Jz_out: np.ndarray) -> None:
+    """At the placements `frames` (`tree_kinematics`): the generalized gravity `g_out`
+    (nv,), the torques and base wrench that hold the tree still against `gravity` (3,)
+    [m/s^2] (Pinocchio's `computeGeneralizedGravity`: the base's force and moment in its
+    own frame, then each joint's torque [N, N m]), and the z rows `Jz_out` (n_feet, nv)
+    of the `feet` joints' origin velocity Jacobians in world axes (Pinocchio's
+    LOCAL_WORLD_ALIGNED): d v_z / d v."""
+    n = index.shape[1]
+    parent, v_index = index[0], index[2]
+    F = frames
+    # Each subtree's mass and first moment sum m c (world) [kg, kg m], leaves first.
+    sub = np.zeros((n, 4))
+    for i in range(n - 1, 0, -1):
+        m = body[i, 15]
+        lx, ly, lz = body[i, 16], body[i, 17], body[i, 18]
+        sub[i, 0] += m
+        for a in range(3):
+            sub[i, 1 + a] += m * (F[i, 9 + a] + F[i, 3 * a] * lx + F[i, 3 * a + 1] * ly
+                                  + F[i, 3 * a + 2] * lz)
+        if parent[i] > 0:
+            for a in range(4):
+                sub[parent[i], a] += sub[i, a]
+    gx, gy, gz = -gravity[0], -gravity[1], -gravity[2]  # the holding force per kg
+    for i in range(1, n):
+        M = sub[i, 0]
+        # The subtree's holding force M (-g) and its moment about the joint's origin.
+        dx = sub[i, 1] - M * F[i, 9]
+        dy = sub[i, 2] - M * F[i, 10]
+        dz = sub[i, 3] - M * F[i, 11]
+        nx, ny, nz = dy * gz - dz * gy, dz * gx - dx * gz, dx * gy - dy * gx
+        k = v_index[i]
+        if i == 1:  # the free-flyer: force and moment in its own frame, R^T
+            for a in range(3):
+                g_out[k + a] = M * (F[1, a] * gx + F[1, 3 + a] * gy + F[1, 6 + a] * gz)
+                g_out[k + 3 + a] = F[1, a] * nx + F[1, 3 + a] * ny + F[1, 6 + a] * nz
+        else:  # a revolute joint: the moment about its world axis R_i u_i
+            ux, uy, uz = body[i, 12], body[i, 13], body[i, 14]
+            ax = F[i, 0] * ux + F[i, 1] * uy + F[i, 2] * uz
+            ay = F[i, 3] * ux + F[i, 4] * uy + F[i, 5] * uz
+            az = F[i, 6] * ux + F[i, 7] * uy + F[i, 8] * uz
+            g_out[k] = ax * nx + ay * ny + az * nz
+    Jz_out[:, :] = 0.0
+    for row in range(feet.size):
+        f = feet[row]
+        px, py = F[f, 9], F[f, 10]
+        j = f
+        while j > 0:
+            k = v_index[j]
+            dx, dy = px - F[j, 9], py - F[j, 10]
+            if j == 1:  # the base's linear, then angular velocity, both in its frame
+                for a in range(3):
+                    Jz_out[row, k + a] = F[1, 6 + a]
+                    Jz_out[row, k + 3 + a] = F[1, a] * dy - F[1, 3 + a] * dx
+            else:  # (R_j u_j) x (p_f - p_j), its z
+                ux, uy, uz = body[j, 12], body[j, 13], body[j, 14]
+                ax = F[j, 0] * ux + F[j, 1] * uy + F[j, 2] * uz
+                ay = F[j, 3] * ux + F[j, 4] * uy + F[j, 5] * uz
+                Jz_out[row, k] = ax * dy - ay * dx
+            j = parent[j]
