@@ -59,6 +59,10 @@ class PinocchioDynamics(Dynamics):
     def rotation(self, joint_id: int) -> np.ndarray:
         return self._data.oMi[joint_id].rotation
 
+    def frame_position(self, name):
+        placement = pin.updateFramePlacement(self.model, self.data, self._frame_id[name])
+        return self.to_wheel_frame(placement.translation)
+
     def support_torques(self, feet):
         m, d = self.model, self._data
         self._joint_jacobians()
@@ -145,8 +149,8 @@ def check(n: int) -> None:
                r.I_gamma_kgm2), "pendulum")
         if gyro is None:
             _close(dyn.com_jacobian(), ref.com_jacobian(), "CoM Jacobian")
-            _close(dyn.frame_position("left_wrist_wheel"),
-                   ref.frame_position("left_wrist_wheel"), "frame position")
+            for frame in ("left_wrist_wheel", "right_calf", "torso", "left_thigh"):
+                _close(dyn.frame_position(frame), ref.frame_position(frame), frame)
         else:
             _close(dyn.data.oMi[knee].translation, ref.data.oMi[knee].translation, "data")
             _close(dyn.data.v[knee].vector, ref.data.v[knee].vector, "data velocity")

@@ -20,7 +20,6 @@ from dataclasses import dataclass
 from functools import cache
 from math import hypot
 
-import numba
 import numpy as np
 import pinocchio as pin
 from scipy.linalg import lapack
@@ -32,7 +31,7 @@ from wheelleg.robot.tree_kinematics import (
     TreeArrays,
     composite_inertia,
     gravity_and_contacts,
-    tree_kinematics,
+    wheel_frame_state,
 )
 
 _LOCAL_WORLD_ALIGNED = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
@@ -152,6 +151,10 @@ class Dynamics:
         self._columns = np.concatenate(([3, 4, 5], self.v_index))
         self._joint_id = {name: m.getJointId(name) for name in m.names}
         self._frame_id = {f.name: m.getFrameId(f.name) for f in m.frames}
+        frames = [m.frames[i] for i in range(len(m.frames))]
+        self._frame_joint = {f.name: (int(f.parentJoint), np.array(f.placement.translation))
+                             for f in frames}
+        """Each frame's joint and its origin in that joint's frame [m]."""
         self.q = pin.neutral(m)
         self.v = np.zeros(m.nv)
         self._origin = (0.0, 0.0, 0.0)
@@ -332,52 +335,7 @@ class Dynamics:
         return total
 
     def frame_position(self, name: str) -> np.ndarray:
-        """Origin of a body frame (e.g. 'left_wheel', 'left_calf' = knee) in Sigma_w [m]."""
-        placement = pin.updateFramePlacement(self.model, self.data, self._frame_id[name])
-        return self.to_wheel_frame(placement.translation.tolist())
-
-
-
-@numba.njit(cache=True)
-def wheel_frame_state(quat_wxyz: np.ndarray, q_act: np.ndarray, gyro_radps: np.ndarray,
-                      dq_act: np.ndarray, q: np.ndarray, v: np.ndarray, index: np.ndarray,
-                      body: np.ndarray, frames: np.ndarray, select: np.ndarray,
-                      out: np.ndarray) -> None:
-    """`Dynamics.update`'s cycle: the state into Pinocchio's `q`, `v` (torso at the
-    origin, at rest but for its rotation), the tree's kinematics into `frames`
-    (`tree_kinematics`), and from them into `out[:16]`: the body CoM in Sigma_w [m]
-    (5)/(23) and its velocity relative to the axle [m/s], the axle midpoint in the
-    world frame [m], Sigma_w's heading (cos, sin), the axle's velocity relative to the
-    torso, world axes [m/s], and the two wheels' spins about their own y [rad/s].
-    `select`: the two wheels' joints, the actuated joints' entries in `q`, then in `v`;
-    `out[16:]`: the robot's, one wheel's and the body's mass [kg]."""
-    na = q_act.size
-    q[3], q[4], q[5], q[6] = quat_wxyz[1], quat_wxyz[2], quat_wxyz[3], quat_wxyz[0]
-    for k in range(na):
-        q[select[2 + k]] = q_act[k]
-        v[select[2 + na + k]] = dq_act[k]
-    v[3], v[4], v[5] = gyro_radps[0], gyro_radps[1], gyro_radps[2]
-    tree_kinematics(q, v, index, body, frames)
-    jL, jR, n = select[0], select[1], index.shape[1]
-    M, mw, Mb = out[16], out[17], out[18]
-    L, Rt = frames[jL], frames[jR]
-    ox, oy, oz = 0.5 * (L[9] + Rt[9]), 0.5 * (L[10] + Rt[10]), 0.5 * (L[11] + Rt[11])
-    ax, ay = L[9] - Rt[9], L[10] - Rt[10]
-    norm = (ax * ax + ay * ay) ** 0.5
-    cy, sy = ay / norm, -ax / norm
-    # Body CoM relative to the axle midpoint, world axes, then turned into Sigma_w.
-    com = frames[n]
-    px = (M * com[0] - 2 * mw * ox) / Mb - ox
-    py = (M * com[1] - 2 * mw * oy) / Mb - oy
-    pz = (M * com[2] - 2 * mw * oz) / Mb - oz
-    out[0], out[1], out[2] = cy * px + sy * py, cy * py - sy * px, pz
-    vx, vy, vz = L[15] + Rt[15], L[16] + Rt[16], L[17] + Rt[17]
-    ux = (M * com[3] - mw * vx) / Mb - 0.5 * vx
-    uy = (M * com[4] - mw * vy) / Mb - 0.5 * vy
-    uz = (M * com[5] - mw * vz) / Mb - 0.5 * vz
-    out[3], out[4], out[5] = cy * ux + sy * uy, cy * uy - sy * ux, uz
-    out[6], out[7], out[8], out[9], out[10] = ox, oy, oz, cy, sy
-    out[11], out[12], out[13] = 0.5 * vx, 0.5 * vy, 0.5 * vz
-    # Each wheel's angular velocity in its own frame, R^T omega; its y.
-    out[14] = L[1] * L[12] + L[4] * L[13] + L[7] * L[14]
-    out[15] = Rt[1] * Rt[12] + Rt[4] * Rt[13] + Rt[7] * Rt[14]
+        """Origin of a body frame (e.g. 'left_wheel', 'left_calf' = knee) in Sigma_w [m]:
+        its place in its joint's frame, placed by the kinematics kernel."""
+        j, t = self._frame_joint[name]
+        return self.to_wheel_frame((self._R[j] @ t + self._frames[j, 9:12]).tolist())

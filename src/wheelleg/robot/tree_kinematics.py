@@ -6,6 +6,10 @@ only: a free-flyer torso carrying revolute joints. The tree is read off the Pino
 model once (parents, placements, axes, inertias), so the two cannot describe different
 robots; tests hold the kernel to Pinocchio to 1e-12. Pinocchio stays the dynamics
 library: it is the reference, and it computes everything not on the per-cycle path.
+
+The kernels that call each other live in this one module: numba's cache is
+invalidated by a change of the calling function's file only, so a caller in another
+module would keep machine code compiled against an older callee.
 """
 
 from __future__ import annotations
@@ -265,3 +269,51 @@ def gravity_and_contacts(index: np.ndarray, body: np.ndarray, frames: np.ndarray
                 ay = F[j, 3] * ux + F[j, 4] * uy + F[j, 5] * uz
                 Jz_out[row, k] = ax * dy - ay * dx
             j = parent[j]
+
+
+@numba.njit(cache=True)
+def wheel_frame_state(quat_wxyz: np.ndarray, q_act: np.ndarray, gyro_radps: np.ndarray,
+                      dq_act: np.ndarray, q: np.ndarray, v: np.ndarray, index: np.ndarray,
+                      body: np.ndarray, frames: np.ndarray, select: np.ndarray,
+                      out: np.ndarray) -> None:
+    """`Dynamics.update`'s cycle: the state into Pinocchio's `q`, `v` (torso at the
+    origin, at rest but for its rotation), the tree's kinematics into `frames`
+    (`tree_kinematics`), and from them into `out[:16]`: the body CoM in Sigma_w [m]
+    (5)/(23) and its velocity relative to the axle [m/s], the axle midpoint in the
+    world frame [m], Sigma_w's heading (cos, sin), the axle's velocity relative to the
+    torso, world axes [m/s], and the two wheels' spins about their own y [rad/s].
+    `select`: the two wheels' joints, the actuated joints' entries in `q`, then in `v`;
+    `out[16:]`: the robot's, one wheel's and the body's mass [kg]."""
+    na = (select.size - 2) // 2
+    if q_act.size != na or dq_act.size != na or gyro_radps.size != 3 or quat_wxyz.size != 4:
+        raise ValueError("Dynamics.update: an attitude (4,), joint angles and rates "
+                         "(one per actuated joint) and a torso rate (3,)")
+    q[3], q[4], q[5], q[6] = quat_wxyz[1], quat_wxyz[2], quat_wxyz[3], quat_wxyz[0]
+    for k in range(na):
+        q[select[2 + k]] = q_act[k]
+        v[select[2 + na + k]] = dq_act[k]
+    v[3], v[4], v[5] = gyro_radps[0], gyro_radps[1], gyro_radps[2]
+    tree_kinematics(q, v, index, body, frames)
+    jL, jR, n = select[0], select[1], index.shape[1]
+    M, mw, Mb = out[16], out[17], out[18]
+    L, Rt = frames[jL], frames[jR]
+    ox, oy, oz = 0.5 * (L[9] + Rt[9]), 0.5 * (L[10] + Rt[10]), 0.5 * (L[11] + Rt[11])
+    ax, ay = L[9] - Rt[9], L[10] - Rt[10]
+    norm = (ax * ax + ay * ay) ** 0.5
+    cy, sy = ay / norm, -ax / norm
+    # Body CoM relative to the axle midpoint, world axes, then turned into Sigma_w.
+    com = frames[n]
+    px = (M * com[0] - 2 * mw * ox) / Mb - ox
+    py = (M * com[1] - 2 * mw * oy) / Mb - oy
+    pz = (M * com[2] - 2 * mw * oz) / Mb - oz
+    out[0], out[1], out[2] = cy * px + sy * py, cy * py - sy * px, pz
+    vx, vy, vz = L[15] + Rt[15], L[16] + Rt[16], L[17] + Rt[17]
+    ux = (M * com[3] - mw * vx) / Mb - 0.5 * vx
+    uy = (M * com[4] - mw * vy) / Mb - 0.5 * vy
+    uz = (M * com[5] - mw * vz) / Mb - 0.5 * vz
+    out[3], out[4], out[5] = cy * ux + sy * uy, cy * uy - sy * ux, uz
+    out[6], out[7], out[8], out[9], out[10] = ox, oy, oz, cy, sy
+    out[11], out[12], out[13] = 0.5 * vx, 0.5 * vy, 0.5 * vz
+    # Each wheel's angular velocity in its own frame, R^T omega; its y.
+    out[14] = L[1] * L[12] + L[4] * L[13] + L[7] * L[14]
+    out[15] = Rt[1] * Rt[12] + Rt[4] * Rt[13] + Rt[7] * Rt[14]
