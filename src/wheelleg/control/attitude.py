@@ -175,15 +175,15 @@ class AttitudeFilter:
 
 
 _STATE = 14
-"""Entries of the filter's state (`AttitudeFilter._state`)."""
+"""Entries of the filter's state (the attitude filter's packed state)."""
 
 
 @numba.njit(cache=True)
 def attitude_step(dt_s: float, gyro_radps: np.ndarray, accel_mps2: np.ndarray, kx: float,
                   ky: float, kz: float, wheel_yaw_rate_radps: float, still: bool,
                   state: np.ndarray, gains: np.ndarray) -> None:
-    """`AttitudeFilter.update` on its `state` in place (`AttitudeFilter._state`), the
-    config as `AttitudeFilter._gains`; (kx, ky, kz) the kinematic acceleration in the
+    """`AttitudeFilter.update` on its `state` in place (its packed state), the
+    config as the filter packs it; (kx, ky, kz) the kinematic acceleration in the
     world [m/s^2], the wheels' yaw rate NaN when not known. `NUMBA_DISABLE_JIT=1` runs
     it as Python."""
     kp, kb, realign_cos, realign_s, gate = gains[0], gains[1], gains[2], gains[3], gains[4]

@@ -183,7 +183,7 @@ class ComHeightIdentifier:
 
 
 _STATE = 14
-"""The identifier's state (`ComHeightIdentifier._state`): started, the last cycle's
+"""The identifier's packed state: started, the last cycle's
 kinematics known, those kinematics (axle + model CoM [m], pitch [rad], pitch rate
 [rad/s], model CoM height [m]), the least-squares sums, the band-passed pitch's mean
 square, the time samples are held until [s], then the body mass [kg], the offset [m],
@@ -220,7 +220,7 @@ def com_height_step(inputs: np.ndarray, ankle_force_n: np.ndarray, R_left: np.nd
                     gains: np.ndarray) -> None:
     """`ComHeightIdentifier.update` on its `state` in place: `inputs` the time [s],
     Sigma_w's heading (cos, sin), the gyro rate (3) [rad/s] and moving (0/1); the calves'
-    rotations `R_left`, `R_right`; `gains` as `ComHeightIdentifier._gains`.
+    rotations `R_left`, `R_right`; `gains` as the identifier packs them.
     `NUMBA_DISABLE_JIT=1` runs it as Python."""
     t, cos_h, sin_h = inputs[0], inputs[1], inputs[2]
     gx, gy, gz, moving = inputs[3], inputs[4], inputs[5], inputs[6] != 0.0

@@ -1,10 +1,10 @@
 """The fixed kinematic tree's forward kinematics as one compiled kernel (numba).
 
-What `Dynamics.update` asks of Pinocchio every control cycle -- the joint frames'
-placements and velocities, the whole robot's CoM and its velocity -- for this tree
-only: a free-flyer torso carrying revolute joints. The tree is read off the Pinocchio
-model once (parents, placements, axes, inertias), so the two cannot describe different
-robots; tests hold the kernel to Pinocchio to 1e-12. Pinocchio stays the dynamics
+What `wheelleg.robot.dynamics.Dynamics.update` asks of Pinocchio every control cycle --
+the joint frames' placements and velocities, the whole robot's CoM and its velocity --
+for this tree only: a free-flyer torso carrying revolute joints. The tree is read off
+the Pinocchio model once (parents, placements, axes, inertias), so the two cannot
+describe different robots; tests hold the kernel to Pinocchio to 1e-12. Pinocchio stays the dynamics
 library: it is the reference, and it computes everything not on the per-cycle path.
 
 The kernels that call each other live in this one module: numba's cache is
@@ -276,9 +276,9 @@ def wheel_frame_state(quat_wxyz: np.ndarray, q_act: np.ndarray, gyro_radps: np.n
                       dq_act: np.ndarray, q: np.ndarray, v: np.ndarray, index: np.ndarray,
                       body: np.ndarray, frames: np.ndarray, select: np.ndarray,
                       out: np.ndarray) -> None:
-    """`Dynamics.update`'s cycle: the state into Pinocchio's `q`, `v` (torso at the
-    origin, at rest but for its rotation), the tree's kinematics into `frames`
-    (`tree_kinematics`), and from them into `out[:16]`: the body CoM in Sigma_w [m]
+    """`wheelleg.robot.dynamics.Dynamics.update`'s cycle: the state into Pinocchio's
+    `q`, `v` (torso at the origin, at rest but for its rotation), the tree's kinematics
+    into `frames` (`tree_kinematics`), and from them into `out[:16]`: the body CoM in Sigma_w [m]
     (5)/(23) and its velocity relative to the axle [m/s], the axle midpoint in the
     world frame [m], Sigma_w's heading (cos, sin), the axle's velocity relative to the
     torso, world axes [m/s], and the two wheels' spins about their own y [rad/s].
