@@ -169,3 +169,16 @@ def test_the_kernel_as_python_matches_pinocchio():
     code = "import test_tree_kinematics as t; t.check(20)"
     subprocess.run([sys.executable, "-c", code], env=env, check=True,
                    cwd=os.path.dirname(__file__))
+
+
+def test_the_state_may_come_as_sequences():
+    """Callers hand in tuples and lists (a pitch quaternion, a posture's angles) as they
+    did to Pinocchio; sizes that do not fit are refused, not written past."""
+    quat, q, gyro, dq = next(_states(1, seed=3))
+    a, b = Dynamics(), Dynamics()
+    a.update(quat, q, gyro, dq)
+    b.update(tuple(quat.tolist()), q.tolist(), tuple(gyro.tolist()), dq.tolist())
+    assert np.array_equal(a.body_com(), b.body_com())
+    assert np.array_equal(a.body_com_velocity(), b.body_com_velocity())
+    with pytest.raises(ValueError, match="one per actuated joint"):
+        a.update(quat, np.zeros(N_ACTUATED + 2))

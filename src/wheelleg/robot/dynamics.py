@@ -217,11 +217,12 @@ class Dynamics:
         Runs in every control cycle: one kinematics pass (with velocities) gives the
         body CoM and its velocity in Sigma_w; Jacobians are computed only when asked.
         """
-        out, tree = self._out, self._tree
+        out, tree, array = self._out, self._tree, np.asarray  # any sequences, as floats
         wheel_frame_state(
-            imu_quat_wxyz, q_act, self._no_rate if gyro_radps is None else gyro_radps,
-            self._no_dq if dq_act is None else dq_act, self.q, self.v, tree.index,
-            tree.body, self._frames, self._select, out)
+            array(imu_quat_wxyz, dtype=float), array(q_act, dtype=float),
+            self._no_rate if gyro_radps is None else array(gyro_radps, dtype=float),
+            self._no_dq if dq_act is None else array(dq_act, dtype=float), self.q, self.v,
+            tree.index, tree.body, self._frames, self._select, out)
         cx, cy, cz, ux, uy, uz, ox, oy, oz, c, s, ax, ay, az, wL, wR = out[:16].tolist()
         self._com = np.array((cx, cy, cz))
         self._com_velocity = np.array((ux, uy, uz))
