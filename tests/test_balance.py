@@ -182,16 +182,20 @@ def test_stands_at_the_true_height_that_its_model_misjudges(tmp_path):
 def test_the_identifier_learns_the_height_error_from_newtons_law():
     """The identifier on the simulated robot, swaying: its estimate of the true minus
     the model's CoM height, with 1 cm of torso CoM offset (6.3 mm of body CoM) and with
-    none; without a sway it learns nothing and says zero. It reads the attitude
-    estimate, not the simulator's exact quaternion it read before issue 14, and errs
-    more: after 9 s, -8.5 mm on the real parts, -7.7 mm on ideal sensors, against the
-    true -6.3 mm (within 1.5 mm on the exact quaternion)."""
+    none, and with 15 ms of observation latency (paired with the forces' own instant,
+    not the prediction over the delay, which took it to -15.7 mm); without a sway it
+    learns nothing and says zero. It reads the attitude estimate, not the simulator's
+    exact quaternion it read before issue 14, and errs more: after 9 s, -7.7 mm on the
+    real parts and on ideal sensors, -7.9 mm at 15 ms, against the true -6.3 mm (within
+    1.5 mm on the exact quaternion)."""
     from wheelleg.eval.runner import prepare
 
-    def learned(dz: float, height_command: bool) -> tuple[float, float]:
+    def learned(dz: float, height_command: bool, sensors: dict | None = None
+                ) -> tuple[float, float]:
         timeline = [{"t_s": 0.0, "com_height_m": 0.72}] if height_command else []
         sc = Scenario.model_validate({
             "description": "t", "duration_s": 9.0, "operator": {"timeline": timeline},
+            "sensors": sensors or {},
             "robot": {"initial": {"mode": "balance", "pose": "stand", "com_height_m": 0.72},
                       "perturbation": {"com_offset_m": [0.0, 0.0, dz]}}})
         loop = prepare(sc)
@@ -200,7 +204,8 @@ def test_the_identifier_learns_the_height_error_from_newtons_law():
         return identifier.offset_m, identifier.learned_s
 
     torso_share = DEFAULT.masses.torso_kg / DEFAULT.masses.body_kg
-    offset, learned_s = learned(-0.01, True)
-    assert offset == pytest.approx(-0.01 * torso_share, abs=2.5e-3) and learned_s > 2.0
+    for sensors in (None, {"latency_ms": 15, "command_latency_ms": 2}):
+        offset, learned_s = learned(-0.01, True, sensors)
+        assert offset == pytest.approx(-0.01 * torso_share, abs=2.5e-3) and learned_s > 2.0
     offset, learned_s = learned(0.0, False)
     assert offset == 0.0 and learned_s == 0.0

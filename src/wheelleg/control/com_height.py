@@ -40,9 +40,12 @@ estimate instead of forgetting it.
 Its noise: in the campaign's worst sensors (gyro noise 0.01 rad/s, 1 kHz) the estimate
 scatters by some 2-3 mm (1 sigma) after `memory_s`. Its bias comes from the attitude
 estimate (`control/attitude.py`) it reads: with 6.3 mm of true error it learns -7.7 mm
-on ideal sensors and -8.5 mm on the real parts after 9 s (2026-12-18); on the
-simulator's exact attitude it was within 1.5 mm, bounded by the loaded rolling radius
-(0.1 % of it is about 1 mm of height). Its time constant is `memory_s`.
+on ideal sensors and on the real parts after 9 s, and -7.9 mm with 15 ms of latency
+(2026-12-18); on the simulator's exact attitude it was within 1.5 mm, bounded by the
+loaded rolling radius (0.1 % of it is about 1 mm of height). Its time constant is
+`memory_s`. The forces are as old as the readings: the state they are paired with is
+the measured one, at the readings' instant, never the prediction over the delay (with
+it, the 15 ms case learned -15.7 mm and stood 9 mm too high).
 """
 
 from __future__ import annotations
@@ -160,7 +163,8 @@ class ComHeightIdentifier:
     def update(self, observation: Observation, x: np.ndarray, quat_wxyz: np.ndarray,
                gyro_radps: tuple[float, float, float], moving: bool = False) -> float:
         """Take this cycle's sensors, the estimate vector `x` (`ESTIMATE_FIELDS`, this
-        cycle's), the estimated torso attitude `quat_wxyz` (w, x, y, z, world from torso)
+        cycle's, at the readings' instant: `Estimator.measured`, as the forces and the
+        attitude are), the estimated torso attitude `quat_wxyz` (w, x, y, z, world from torso)
         and bias-corrected gyro rate `gyro_radps` [rad/s] (`control/attitude.py`),
         `moving` when the stance is changing; returns `offset_m`."""
         dyn, inputs, st = self.dyn, self._inputs, self._state
