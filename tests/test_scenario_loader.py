@@ -249,6 +249,7 @@ controllers:
     occupied_hits: 1.5
     fade: 0.8
     below_hits: 3
+    history_s: 0.25
 expectations:
   - {metric: fell, equals: false}
   - {metric: v_rmse_mps, max: 0.05, name: "speed tracking"}

@@ -163,10 +163,11 @@ class ComHeightIdentifier:
     def update(self, observation: Observation, x: np.ndarray, quat_wxyz: np.ndarray,
                gyro_radps: tuple[float, float, float], moving: bool = False) -> float:
         """Take this cycle's sensors, the estimate vector `x` (`ESTIMATE_FIELDS`, this
-        cycle's, at the readings' instant: `Estimator.measured`, as the forces and the
-        attitude are), the estimated torso attitude `quat_wxyz` (w, x, y, z, world from torso)
-        and bias-corrected gyro rate `gyro_radps` [rad/s] (`control/attitude.py`),
-        `moving` when the stance is changing; returns `offset_m`."""
+        cycle's, at the readings' instant as the forces and the attitude are:
+        `wheelleg.control.estimator.Estimator.measured`), the estimated torso attitude
+        `quat_wxyz` (w, x, y, z, world from torso) and bias-corrected gyro rate
+        `gyro_radps` [rad/s] (`control/attitude.py`), `moving` when the stance is
+        changing; returns `offset_m`."""
         dyn, inputs, st = self.dyn, self._inputs, self._state
         inputs[0] = observation.time_s
         inputs[1], inputs[2] = dyn.heading
