@@ -42,6 +42,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from math import atan2, cos, sin
 
+import numba
 import numpy as np
 
 from wheelleg.robot.dynamics import Dynamics
@@ -127,9 +128,17 @@ class DoublePendulum:
         return pendulum, np.array((q1, q2, qw))
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "_vectors", (tuple(self.r1_m.tolist()),
-                                              tuple(self.hip_m.tolist()),
-                                              tuple(self.r2_m.tolist())))
+        object.__setattr__(self, "_packed", np.array(
+            (*self.r1_m.tolist(), *self.hip_m.tolist(), *self.r2_m.tolist(),
+             self.wheel_radius_m, self.m1_kg, self.m2_kg, self.I1_kgm2, self.I2_kgm2,
+             self.Iw_kgm2, self.hip_armature_kgm2, self.gravity_mps2,
+             self.upper_offset_rad)))
+
+    @property
+    def packed(self) -> np.ndarray:
+        """The parameters in `terms_kernel`'s order, for the numba kernels that evaluate (28)
+        (`wheelleg.control.standup_prediction`) [SI units] (15,)."""
+        return self._packed
 
     @property
     def key(self) -> tuple[float, ...]:
@@ -192,42 +201,8 @@ class DoublePendulum:
         centripetal accelerations -p dq1^2 of link 1's CoM and of the hip, -r2 dtheta2^2
         of link 2's CoM about the hip (spins add none in the plane, and the rolling
         column is constant). G: the gradient of m1 g z1 + m2 g z2 (the axle's height
-        does not change as the wheels roll)."""
-        # In floats: numpy's per-call cost on 2-vectors is ten times the arithmetic.
-        q1, q2 = float(q[0]), float(q[1])
-        c1, s1 = cos(q1), sin(q1)
-        t2 = q1 + HIP_SIGN * q2 + self.upper_offset_rad
-        c2, s2 = cos(t2), sin(t2)
-        (r1x, r1z), (hx, hz), (r2x, r2z) = self._vectors
-        p1x, p1z = c1 * r1x + s1 * r1z, -s1 * r1x + c1 * r1z
-        hipx, hipz = c1 * hx + s1 * hz, -s1 * hx + c1 * hz
-        rx, rz = c2 * r2x + s2 * r2z, -s2 * r2x + c2 * r2z
-        p2x, p2z = hipx + rx, hipz + rz
-        R, sg = self.wheel_radius_m, HIP_SIGN
-        m1, m2 = self.m1_kg, self.m2_kg
-        I1, I2, Iw = self.I1_kgm2, self.I2_kgm2, self.Iw_kgm2
-        # Jacobian columns (x, z rows): link 1 (a, b), 0, (R, 0); link 2 (e, f), (g, h),
-        # (R, 0).
-        a, b = R + p1z, -p1x
-        e, f = R + p2z, -p2x
-        g, h = sg * rz, -sg * rx
-        d01 = m2 * (e * g + f * h) + sg * I2
-        d02 = (m1 * a + m2 * e) * R + Iw
-        d12 = m2 * g * R
-        D = np.array(((m1 * (a * a + b * b) + m2 * (e * e + f * f) + I1 + I2 + Iw, d01, d02),
-                      (d01, m2 * (g * g + h * h) + I2 + self.hip_armature_kgm2, d12),
-                      (d02, d12, (m1 + m2) * R * R + Iw)))
-        w1 = float(dq[0])
-        w2 = w1 + sg * float(dq[1])
-        u0, u1 = -w1 * p1x, -w1 * p1z                  # link 1's CoM, per dq1
-        v0, v1 = -w1 * hipx - w2 * rx, -w1 * hipz - w2 * rz  # link 2's CoM, per dq1
-        y0, y1 = -sg * w2 * rx, -sg * w2 * rz          # link 2's CoM, per dq2
-        C = np.array(((m1 * (a * u0 + b * u1) + m2 * (e * v0 + f * v1), m2 * (e * y0 + f * y1),
-                       0.0),
-                      (m2 * (g * v0 + h * v1), m2 * (g * y0 + h * y1), 0.0),
-                      ((m1 * u0 + m2 * v0) * R, m2 * y0 * R, 0.0)))
-        G = np.array((m1 * b + m2 * f, m2 * h, 0.0)) * self.gravity_mps2
-        return D, C, G
+        does not change as the wheels roll). Evaluated by the kernel `terms_kernel`."""
+        return terms_kernel(self._packed, float(q[0]), float(q[1]), float(dq[0]), float(dq[1]))
 
     def kinetic_gradient(self, q: np.ndarray, dq: np.ndarray) -> float:
         """dT/dq1 [N m]: how the kinetic energy changes as the legs pitch at fixed rates,
@@ -297,3 +272,51 @@ class DoublePendulum:
         about the axle, so one step from any guess is exact."""
         x, z = self.com(np.array((q1_guess, q2, 0.0)))
         return float(q1_guess - atan2(x, z))
+
+
+@numba.njit(cache=True)
+def terms_kernel(p: np.ndarray, q1: float, q2: float, w1: float, dq2: float
+           ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """D, C, G of (28) (`DoublePendulum.terms`) for the parameters `p`
+    (`DoublePendulum.packed`) at q1, q2 [rad] and dq1 = w1, dq2 [rad/s] (q_w and dq_w
+    enter none of them): a kernel, so that a prediction over many periods
+    (`wheelleg.control.standup_prediction`) costs arithmetic, not numpy's per-call time."""
+    r1x, r1z, hx, hz, r2x, r2z, R, m1, m2, I1, I2, Iw, armature, gravity, offset = p
+    sg = HIP_SIGN
+    c1, s1 = cos(q1), sin(q1)
+    t2 = q1 + sg * q2 + offset
+    c2, s2 = cos(t2), sin(t2)
+    p1x, p1z = c1 * r1x + s1 * r1z, -s1 * r1x + c1 * r1z
+    hipx, hipz = c1 * hx + s1 * hz, -s1 * hx + c1 * hz
+    rx, rz = c2 * r2x + s2 * r2z, -s2 * r2x + c2 * r2z
+    p2x, p2z = hipx + rx, hipz + rz
+    # Jacobian columns (x, z rows): link 1 (a, b), 0, (R, 0); link 2 (e, f), (g, h),
+    # (R, 0).
+    a, b = R + p1z, -p1x
+    e, f = R + p2z, -p2x
+    g, h = sg * rz, -sg * rx
+    d01 = m2 * (e * g + f * h) + sg * I2
+    d02 = (m1 * a + m2 * e) * R + Iw
+    d12 = m2 * g * R
+    D = np.empty((3, 3))
+    D[0, 0] = m1 * (a * a + b * b) + m2 * (e * e + f * f) + I1 + I2 + Iw
+    D[1, 1] = m2 * (g * g + h * h) + I2 + armature
+    D[2, 2] = (m1 + m2) * R * R + Iw
+    D[0, 1] = D[1, 0] = d01
+    D[0, 2] = D[2, 0] = d02
+    D[1, 2] = D[2, 1] = d12
+    w2 = w1 + sg * dq2
+    u0, u1 = -w1 * p1x, -w1 * p1z                  # link 1's CoM, per dq1
+    v0, v1 = -w1 * hipx - w2 * rx, -w1 * hipz - w2 * rz  # link 2's CoM, per dq1
+    y0, y1 = -sg * w2 * rx, -sg * w2 * rz          # link 2's CoM, per dq2
+    C = np.zeros((3, 3))
+    C[0, 0] = m1 * (a * u0 + b * u1) + m2 * (e * v0 + f * v1)
+    C[0, 1] = m2 * (e * y0 + f * y1)
+    C[1, 0] = m2 * (g * v0 + h * v1)
+    C[1, 1] = m2 * (g * y0 + h * y1)
+    C[2, 0] = (m1 * u0 + m2 * v0) * R
+    C[2, 1] = m2 * y0 * R
+    G = np.zeros(3)
+    G[0] = (m1 * b + m2 * f) * gravity
+    G[1] = m2 * h * gravity
+    return D, C, G
