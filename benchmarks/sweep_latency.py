@@ -12,7 +12,8 @@ latency, and the largest latency passed before the first failure is the mode's f
 Modes and their scenarios: balance (balance_drive: speed, the turn on the spot and
 2 m/s), crawl (crawl_tunnel), kneel (kneel: lowering, the fall, the landing),
 crawl_to_kneel and kneel_to_crawl (the motion library), stand (stand_recovery: the
-lean, the lift-off, the QP's catch and the hand-over to balance). Every trial goes through the
+lean, the lift-off, the QP's catch and the hand-over to balance), crawl_to_stand (the
+same, chained after crawl->kneel, then a 2 m drive). Every trial goes through the
 real run pipeline (`run_scenario`); a trial simulates 10-32 s, some 1-3 times that in
 wall time on this machine. Prints the table and writes it as CSV.
 """
@@ -35,7 +36,7 @@ from wheelleg.scenarios.schema import MAX_LATENCY_MS, Scenario
 
 MODES = {"balance": "balance_drive", "crawl": "crawl_tunnel", "kneel": "kneel",
          "crawl_to_kneel": "crawl_to_kneel", "kneel_to_crawl": "kneel_to_crawl",
-         "stand": "stand_recovery"}
+         "stand": "stand_recovery", "crawl_to_stand": "crawl_to_stand"}
 """Each mode and the built-in scenario that judges it."""
 FIELDS = ("mode", "scenario", "latency_ms", "command_latency_ms", "success", "failed")
 

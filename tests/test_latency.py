@@ -1,7 +1,7 @@
 """Latency in closed loop: with 15 ms of observation latency and 2 ms of command
 latency the balancing robot drives and turns on the spot, its yaw loop quiet (it
 oscillated at 6 ms and fell at 12 ms before the prediction over the delay and the yaw
-loop closed on the torso). The latency sweep of every mode is
+loop closed on the torso), and the robot stands up from kneeling. The latency sweep of every mode is
 benchmarks/sweep_latency.py."""
 
 from __future__ import annotations
@@ -10,8 +10,10 @@ from pathlib import Path
 
 import numpy as np
 
+from wheelleg.control.types import Mode
 from wheelleg.eval.runner import run_scenario
 from wheelleg.eval.telemetry import read_telemetry
+from wheelleg.scenarios import load_scenario
 from wheelleg.scenarios.schema import Scenario
 
 
@@ -35,3 +37,21 @@ def test_balance_drives_and_turns_with_15_ms_of_latency(tmp_path: Path):
     diff = tel["wheel_speed_right_radps"] - tel["wheel_speed_left_radps"]
     asked = 1.0 * 0.328 / 0.127
     assert np.abs(diff[turning] - asked).max() < 0.5 * asked
+
+
+def test_stands_up_with_15_ms_of_latency(tmp_path: Path):
+    """The stand-up of `stand_recovery` with 15 ms of observation and 2 ms of command
+    latency, cut shortly after the hand-over: caught after the lift-off with no knee back
+    on the ground and no fall, and handed over at the median (ground truth). Without the
+    prediction over the delay the catch oscillated at 4 Hz and fell back onto its knees."""
+    data = load_scenario("stand_recovery").model_dump(exclude={"name", "source"})
+    data.update(duration_s=6.0, expectations=[],
+                sensors={"model": "realistic", "latency_ms": 15, "command_latency_ms": 2})
+    m = run_scenario(Scenario.model_validate(data), tmp_path, plots=False).metrics
+    assert m["completed"] and not m["fell"] and m["body_contacts"] == 0
+    assert m["standup_failures"] == 0 and m["modes"][-1]["mode"] == "balance"
+    assert abs(m["handoff_com_x_m"]) <= 0.005 and abs(m["handoff_vx_mps"]) <= 0.03
+    tel = read_telemetry(tmp_path / "telemetry.parquet")
+    up = np.flatnonzero((tel["mode"] == Mode.STANDUP.value) & (tel["contacts_knee"] == 0))
+    assert up.size and tel["contacts_knee"][up[0]:].max() == 0
+    assert m["knee_recontacts"] == 0

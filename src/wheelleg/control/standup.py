@@ -7,8 +7,10 @@ Two stages, as in the paper, then the hand-over:
    mapped to the hips through the CoM Jacobian (29), wheels braked, until the knees
    leave the ground (told by the knee pads' estimated clearance and the ankle force
    sensors).
-2. `catch` (`standup_catch`): every cycle the CoM deviation from the mechanical median
-   position is predicted one cycle ahead from the estimate, the posture plan re-planned,
+2. `catch` (`standup_catch`): every cycle the state of (28) is predicted over the loop's
+   delay (observation and command latency) from the estimate and the torques sent since
+   (`standup_prediction`), then the CoM deviation from the mechanical median position
+   one cycle ahead of that, the posture plan re-planned,
    and the QP (30)-(31) on the underactuated model (28) solved by quadprog for the hips'
    and hub motors' torques; the posture rises into the balance mode's lowest stance.
 3. The hand-over: once the plan has arrived and the predicted CoM deviation, the CoM's
@@ -34,6 +36,7 @@ from wheelleg.control.events import Event, EventList, EventSink
 from wheelleg.control.posture import balanced_stance, knee_clearance
 from wheelleg.control.standup_catch import Catch, CatchConfig
 from wheelleg.control.standup_lean import Lean, LeanConfig
+from wheelleg.control.standup_prediction import StandupPredictor
 from wheelleg.control.types import Command, Observation, OperatorCommand
 from wheelleg.models.double_pendulum import DoublePendulum
 from wheelleg.models.kneel import kneel_target
@@ -52,10 +55,12 @@ class HandoverConfig:
     within a certain threshold range")."""
 
     com_x_m: float = 0.004
-    """|P_CoM_x| predicted one cycle ahead [m]: under the 5 mm the balance mode holds once
-    balancing (Figures 18, 20), less what the estimate may be off."""
+    """|P_CoM_x| predicted over the delay and one cycle ahead [m]: under the 5 mm the
+    balance mode holds once balancing (Figures 18, 20), less what the estimate may be
+    off."""
     vx_mps: float = 0.02
-    """|v_x| of the CoM in Sigma_w [m/s]: under the 0.03 m/s of Figure 20."""
+    """|v_x| of the CoM in Sigma_w, predicted over the delay [m/s]: under the 0.03 m/s
+    of Figure 20."""
     pitch_rate_radps: float = 0.06
     """|omega| of (32), the whole robot's angular velocity about the wheel contact
     [rad/s]: 0.02 m/s of CoM speed at the stance's 0.34 m. It is nil exactly when the
@@ -91,7 +96,10 @@ class StandupConfig:
     """Consecutive failed QP solves (each falling back to the unconstrained law) that
     end the stand-up [-]: 50 ms."""
     handover_timeout_s: float = 3.0
-    """No hand-over this long after the posture plan's end is a failed stand-up [s]."""
+    """No hand-over this long after the posture plan's nominal end (`posture_s` after the
+    lift-off) is a failed stand-up [s], whether or not the plan got there: a plan held
+    back by a CoM that cannot be brought to the median (a weak hip drive) waits for
+    ever."""
 
 
 class StandupController:
@@ -126,6 +134,9 @@ class StandupController:
         self.lean = Lean(estimator, self.q_kneel, c.lean, dt_s)
         self.catch = Catch(estimator, self.model, self.q_kneel, float(stance[hips[0]]),
                            (lo + margin, hi - margin), c.catch, dt_s)
+        self.dt = dt_s
+        self.predictor = StandupPredictor(params, 0, dt_s)
+        """(28)'s state over the delay; rebuilt at `start` with the estimator's delay."""
         self.events = EventList() if events is None else events
         self.phase = PHASES[0]
         self.done = False
@@ -144,8 +155,9 @@ class StandupController:
         self._t_phase = t
         self.events.emit(Event(t, kind, f"standup: {message}", {"phase": phase, **data}))
 
-    def _state(self) -> dict[str, float]:
-        x = self.estimator.x
+    def _state(self, x: np.ndarray | None = None) -> dict[str, float]:
+        """The estimate's CoM figures for the log (`x`: stage two's prediction)."""
+        x = self.estimator.x if x is None else x
         return {"com_x_m": float(x[IDX["com_x_m"]]), "com_z_m": float(x[IDX["com_z_m"]]),
                 "vx_mps": float(x[IDX["com_vx_mps"]]),
                 "pitch_rate_radps": float(x[IDX["theta_dot_radps"]])}
@@ -176,6 +188,8 @@ class StandupController:
         self._ok_since = None
         self._failed_run = 0
         self._fell = False
+        cycles = self.estimator.predictor.cycles if self.estimator.predictor else 0
+        self.predictor = StandupPredictor(self.estimator.params, cycles, self.dt)
         self.lean.start(observation)
         s = self._state()
         self._enter(observation.time_s, "lean", f"leaning back from CoM x {s['com_x_m']:.3f} m, "
@@ -186,12 +200,17 @@ class StandupController:
         return self._fell
 
     def step(self, observation: Observation, command: OperatorCommand) -> Command:
+        cmd = self._step(observation)
+        self.predictor.sent(cmd)
+        return cmd
+
+    def _step(self, observation: Observation) -> Command:
         t = observation.time_s
         self.estimator.update(observation)
         if self.phase == "lean":
             cmd = self.lean.step(observation)
             if self.lean.lifted:
-                self.catch.start(observation)
+                self.catch.start(observation, self.predictor)
                 s = self._state()
                 self._enter(t, "catch", f"knees up at CoM x {s['com_x_m']:.3f} m, v_x "
                             f"{s['vx_mps']:+.2f} m/s, tilt rate {s['pitch_rate_radps']:+.2f} "
@@ -227,10 +246,11 @@ class StandupController:
                                   "qp_failed": self.catch.failed_solves}))
 
     def _watch(self, t: float) -> None:
-        """Stage two's checks: a fall, the knees back down, the QP, the hand-over."""
+        """Stage two's checks: a fall, the knees back down, the QP, the hand-over, on the
+        estimate predicted over the delay (the knees' clearance as read)."""
         c = self.config
         catch = self.catch
-        x = self.estimator.x
+        x = catch.x
         if abs(x[IDX["theta_rad"]]) > c.fall_theta_rad:
             self._fell = True
             self._summary(t)
@@ -262,10 +282,10 @@ class StandupController:
             self.done = True
             self.balance.rise_to(self.target_height_m)
             self._summary(t)
-            s = self._state()
+            s = self._state(x)
             self._enter(t, "balanced", f"at the mechanical median: CoM x {s['com_x_m']:+.4f} m, "
                         f"v_x {s['vx_mps']:+.3f} m/s, tilt rate {s['pitch_rate_radps']:+.3f} "
                         f"rad/s; handing over to balance", **s)
             return
-        if catch.plan.done and t - self._t_phase > c.catch.posture_s + c.handover_timeout_s:
+        if t - self._t_phase > c.catch.posture_s + c.handover_timeout_s:
             self._fail(t, "no hand-over: the CoM did not settle at the median")

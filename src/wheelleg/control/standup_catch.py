@@ -3,9 +3,13 @@ the knees' lift-off to the mechanical median position at rest, in the balanced s
 
 Each cycle, on the estimate:
 
-1. The CoM deviation from the median is predicted one cycle ahead; past
-   `slow_theta_rad` the posture plan (`standup_plan`) slows, past `stop_theta_rad` it
-   waits while the CoM is brought back.
+0. The state of (28) is predicted over the loop's delay, from the estimate at the
+   readings' sampling time and the torques sent since (`standup_prediction`): everything
+   below acts on the state the command will meet, and the estimate's CoM figures are
+   moved on by the model's change over the delay (`x`).
+1. From that state the CoM deviation from the median is predicted one cycle ahead, as
+   (30)'s text says; past `slow_theta_rad` the posture plan (`standup_plan`) slows, past
+   `stop_theta_rad` it waits while the CoM is brought back.
 2. The reference accelerations of (31): the hips' by (31)'s PD on the plan, kp2
    (q2_ref - q2) + kd2 (dq2_ref - dq2), at `hip_bandwidth_radps`; the legs' and wheels'
    those (28) gives with the hips so and the hub motors' torque of an LQR of (28) with
@@ -43,6 +47,7 @@ from wheelleg.control.joint_hold import joint_gains
 from wheelleg.control.posture import support_feet
 from wheelleg.control.standup_observer import ComErrorObserver
 from wheelleg.control.standup_plan import MedianPath, PlanReference, PosturePlan
+from wheelleg.control.standup_prediction import StandupPredictor
 from wheelleg.control.standup_qp import QpBounds, QpWeights, StandupQp
 from wheelleg.control.types import Command, Observation
 from wheelleg.models.double_pendulum import S_R, DoublePendulum
@@ -50,14 +55,15 @@ from wheelleg.robot.joints import INDEX, WHEELS
 
 _PHI = (IDX["phi_left_rad"], IDX["phi_right_rad"])
 _PHI_DOT = (IDX["phi_dot_left_radps"], IDX["phi_dot_right_radps"])
+_COM = [IDX[k] for k in ("com_x_m", "com_z_m", "com_vx_mps", "com_vz_mps")]
 
 
 class PendulumState:
-    """q = [q1, q2, q_w] [rad] and their rates [rad/s] of (28) from the estimate (this cycle's
-    `wheelleg.control.estimator.Estimator.update`): both sides' means. The legs' pitch
-    q1 is the wheels' absolute angle less the wheel encoders (the estimator adds the
-    calves' pitch to them), the rates likewise, through the estimator's filtered joint
-    rates."""
+    """q = [q1, q2, q_w] [rad] and their rates [rad/s] of (28) from the estimate at the
+    readings' sampling time (this cycle's `wheelleg.control.estimator.Estimator.update`,
+    its `measured`): both sides' means. The legs' pitch q1 is the wheels' absolute angle
+    less the wheel encoders (the estimator adds the calves' pitch to them), the rates
+    likewise, through the estimator's filtered joint rates."""
 
     def __init__(self, estimator: Estimator) -> None:
         self.estimator = estimator
@@ -69,7 +75,7 @@ class PendulumState:
                    for s in sides]
 
     def read(self) -> tuple[np.ndarray, np.ndarray]:
-        x, dyn = self.estimator.x, self.estimator.dyn
+        x, dyn = self.estimator.measured, self.estimator.dyn
         q, v = dyn.q, dyn.v
         (hl, wl), (hr, wr) = self._q
         (vhl, vwl), (vhr, vwr) = self._v
@@ -99,12 +105,20 @@ class CatchConfig:
     mode's `wheel_error_max_rad`)."""
     lqr_travel_rate_mps: float = 0.2
     """... of the axle's speed [m/s]."""
-    lqr_wheel_torque_nm: float = 30.0
-    """... of both hub motors' torque [N m] (the balance mode's 16 N m a wheel)."""
+    lqr_wheel_torque_nm: float = 10.0
+    """... of both hub motors' torque [N m]. It sets the loop's fastest pole, the wheels'
+    spin against the body, and with it the delay the loop takes
+    (`benchmarks/standup_margins.py`): at 30 N m that pole lay at 86-110 1/s, the
+    crossover at 96-120 rad/s and the delay margin at 12.5-15 ms, less than 15 ms of
+    observation and 2 ms of command latency; at 10 N m the pole is at 29-37 1/s, the
+    delay margin 29-34 ms, and the balancing poles (8, 1.3 and 0.8 1/s) are unchanged.
+    The prediction over the delay removes most of the delay; the margin covers what it
+    cannot (the rate filter's 4 ms of lag, the model's error)."""
     hip_bandwidth_radps: float = 20.0
     """Natural frequency of the hips' reference acceleration, (31)'s kp2 = w^2 and
-    kd2 = 2 zeta w [rad/s]: well below what 3 ms of sensor delay and the estimator's
-    40 Hz rate filter leave (the hips' own inertia would let an LQR push them to
+    kd2 = 2 zeta w [rad/s]: a crossover of 38 rad/s with 74 deg of phase margin, a
+    delay margin of 34 ms (`benchmarks/standup_margins.py`), twice the 17 ms of the
+    campaigns' largest latency (the hips' own inertia would let an LQR push them to
     hundreds of rad/s, which a millisecond of delay makes unstable)."""
     hip_damping: float = 0.9
     """... its damping ratio zeta [-]."""
@@ -205,7 +219,8 @@ def gain_table(model: DoublePendulum, hip_from: float, hip_to: float, q1_guess: 
 
 
 class Catch:
-    """Stage two; `step(observation) -> Command` after `start` at lift-off.
+    """Stage two; `step(observation) -> Command` after `start` at lift-off, with the
+    stand-up's predictor over the delay.
 
     Statistics for the run log: `solve_us` (each QP solve's duration [us]) and
     `failed_solves` (solves that fell back), `last_failure` (quadprog's message).
@@ -225,9 +240,7 @@ class Catch:
         self._hips = [INDEX[f"{s}_hip_pitch"] for s in params.sides]
         self._wheels = list(WHEELS)
         kp, kd = joint_gains(params)
-        # The hips' stiffness holds them together: the sagittal model drives their sum.
-        self._hip_kp, self._hip_kd = float(kp[self._hips[0]]), float(kd[self._hips[0]])
-        for joint in self._hips + self._wheels:  # driven in torque by the QP
+        for joint in self._wheels:  # driven in torque by the QP
             kp[joint] = kd[joint] = 0.0
         self.command = Command(kp=kp, kd=kd)
         self._feet = support_feet("stand", params)
@@ -256,8 +269,15 @@ class Catch:
         self.last_failure = ""
         self.fell_back = False
         """The last solve fell back to the unconstrained law."""
+        self.predictor = StandupPredictor(params, 0, dt_s)
+        """Carries (28)'s state over the delay (`start` is given the stand-up's)."""
+        self.x = np.zeros_like(estimator.measured)
+        """The estimate (`wheelleg.control.estimator.ESTIMATE_FIELDS`) for when this
+        cycle's command acts: the readings' CoM and tilt moved on by the model's change
+        over the delay (the rest as the estimator has it)."""
         self.theta_pred_rad = 0.0
-        """The CoM deviation from the median predicted one cycle ahead [rad]."""
+        """The CoM deviation from the median [rad], predicted over the delay and then one
+        cycle ahead."""
         self.spin_radps = 0.0
         """The whole robot's angular velocity about the contact, omega of (32) [rad/s]."""
         self.observer = ComErrorObserver(model, c.observer_bandwidth_radps, c.bias_limit_m,
@@ -266,9 +286,12 @@ class Catch:
         self._heading0 = 0.0
         self._cycle = 0
 
-    def start(self, observation: Observation) -> None:
-        """Take over at lift-off (the estimator updated this cycle)."""
-        q, _ = self.coordinates.read()
+    def start(self, observation: Observation, predictor: StandupPredictor) -> None:
+        """Take over at lift-off (the estimator updated this cycle); `predictor` has the
+        torques the stand-up sent so far."""
+        self.predictor = predictor
+        self.observer.start(*self.coordinates.read())
+        q, _, _ = self._predict()
         lo, hi = self._hip_range
         q2 = min(max(float(q[1]), lo), hi)
         self.plan = PosturePlan(q2, self.hip_end, self.config.posture_s)
@@ -279,7 +302,6 @@ class Catch:
         cmd.q_ref[:], cmd.dq_ref[:] = self.q_hold, 0.0
         self.solve_us, self.failed_solves, self.last_failure = [], 0, ""
         self._cycle = 0
-        self.observer.start(*self.coordinates.read())
 
     def _gains(self, q2: float) -> np.ndarray:
         grid = self.hips_grid
@@ -288,18 +310,42 @@ class Catch:
         w = min(max(u - k, 0.0), 1.0)
         return (1.0 - w) * self.K[k] + w * self.K[k + 1]
 
+    def _predict(self) -> tuple[np.ndarray, np.ndarray, tuple]:
+        """(28)'s q [rad], dq [rad/s] and D, C, G for when this cycle's command acts,
+        predicted from the readings over the delay; `x` moved on with them. The
+        estimate's CoM (the whole robot's, from the dynamics library) is kept and moved
+        by the model's change, so that the model's CoM error does not enter twice (the
+        observer's own correction is added where the deviation is judged)."""
+        model = self.model
+        q_m, dq_m = self.coordinates.read()
+        q, dq = self.predictor.predict(model, q_m, dq_m, self.observer.error_m)
+        terms = model.terms(q, dq)
+        x = self.x
+        x[:] = self.estimator.x
+        m = self.estimator.measured
+        (px, pz), (vx, vz) = model.com(q), model.com_jacobian(q) @ dq
+        (px0, pz0), (vx0, vz0) = model.com(q_m), model.com_jacobian(q_m) @ dq_m
+        x[_COM] = m[_COM] + (px - px0, pz - pz0, vx - vx0, vz - vz0)
+        px, pz, vx, vz = x[_COM]
+        x[IDX["theta_rad"]] = np.arctan2(px, pz)
+        x[IDX["theta_dot_radps"]] = (pz * vx - px * vz) / (px * px + pz * pz)
+        return q, dq, terms
+
     def step(self, observation: Observation) -> Command:
         c = self.config
-        x = self.estimator.x
-        theta, theta_dot = x[IDX["theta_rad"]], x[IDX["theta_dot_radps"]]
-        self.theta_pred_rad = float(theta + theta_dot * self.dt)
+        model = self.model
+        # The observer works on the readings as sampled: its momentum balance needs no
+        # torque, so it needs no prediction either.
+        q_m, dq_m = self.coordinates.read()
+        D_m, _, G_m = model.terms(q_m, dq_m)
+        error = self.observer.update(q_m, dq_m, D_m, G_m)
+        q, dq, (D, C, G) = self._predict()
+        x = self.x
+        # (30)'s prediction, one cycle ahead of the state the command meets.
+        self.theta_pred_rad = float(x[IDX["theta_rad"]] + x[IDX["theta_dot_radps"]] * self.dt)
         slow = (abs(self.theta_pred_rad) - c.slow_theta_rad) / (c.stop_theta_rad - c.slow_theta_rad)
         self.plan.advance(self.dt, min(max(1.0 - slow, 0.0), 1.0))
-        q, dq = self.coordinates.read()
-        model = self.model
-        D, C, G = model.terms(q, dq)
         self.spin_radps = float(D[0] @ dq / D[0, 0])
-        error = self.observer.update(q, dq, D, G)
         q_ref, dq_ref, ddq_ref = self.reference.step(D, C)
         # The legs' reference is the median of where the hips are, shifted back by the
         # observer's CoM error (the true median lies that far behind the model's).
@@ -333,14 +379,16 @@ class Catch:
         if self._cycle % c.support_period == 0:
             cmd.tau_ff[:] = self.estimator.dyn.support_torques(self._feet)[0]
         self._cycle += 1
-        # The two hips share the QP's torque; their difference (a torso roll the
-        # sagittal model does not see) is held at zero by their position gains.
-        left, right = self._hips
-        obs_q, obs_dq = observation.q, observation.dq
-        apart = 0.5 * (self._hip_kp * (obs_q[left] - obs_q[right])
-                       + self._hip_kd * (obs_dq[left] - obs_dq[right]))
-        cmd.tau_ff[left] = 0.5 * tau[1] - apart
-        cmd.tau_ff[right] = 0.5 * tau[1] + apart
+        # The two hips share the QP's torque. Their difference (the legs scissoring, a
+        # yaw of the torso the sagittal model does not see) is held at zero by their
+        # drives' position gains about the predicted state, which the drives close on
+        # their own encoders: closed on the delayed reading, the joints' stiffness made
+        # that mode oscillate at 20 Hz from some 5 ms of latency. About the state the
+        # command meets, the gains add nothing to the QP's sum.
+        hips = self._hips
+        cmd.tau_ff[hips] = 0.5 * tau[1]
+        cmd.q_ref[hips], cmd.dq_ref[hips] = q[1], dq[1]
+        x = self.estimator.x
         heading = x[IDX["phi_left_rad"]] - x[IDX["phi_right_rad"]]
         rate = x[IDX["phi_dot_left_radps"]] - x[IDX["phi_dot_right_radps"]]
         turn = -c.heading_kp_nmprad * (heading - self._heading0) - c.heading_kd_nmsprad * rate
@@ -370,8 +418,8 @@ class Catch:
         return np.array(((d * r0 - b * r1) / det, ddq2, (a * r1 - b * r0) / det))
 
     def com_deviation_m(self) -> float:
-        """The CoM's distance ahead of the axle predicted one cycle ahead [m], the
-        observer's correction of the model included."""
-        x = self.estimator.x
+        """The CoM's distance ahead of the axle [m], predicted over the delay and then one
+        cycle ahead, the observer's correction of the model included."""
+        x = self.x
         h = float(np.hypot(x[IDX["com_x_m"]], x[IDX["com_z_m"]]))
         return h * float(np.sin(self.theta_pred_rad)) + self.observer.error_m
