@@ -15,12 +15,12 @@ N = (L_o + L_c) / dt cycles, oldest first (a Smith predictor on the nonlinear mo
 
 tau_j the torques of the commands sent j cycles back as the drives deliver them: their
 law, feed-forward plus position and rate gains, closed on the predicted state (the
-drives close it on their own, fresh encoders, not on the delayed reading), within their peak
-torque, which falls linearly to none at the no-load speed in the direction of motion,
-`wheelleg.robot.params.JointParams`: a catch at the limit is what the prediction must
-get right), B the drives' viscous damping and e the CoM error
-of the model the momentum observer finds (`standup_observer`: the true CoM lies e ahead
-of the model's, which adds M g e to the unactuated row's gravity torque), stepped by
+drives close it on their own, fresh encoders, not on the delayed reading), within their
+peak torque, which falls linearly to none at the no-load speed in the direction of
+motion (`wheelleg.robot.params.JointSpec`; a catch at the limit is what the prediction
+must get right). B is the drives' viscous damping and e the CoM error of the model the
+momentum observer finds (`standup_observer`: the true CoM lies e ahead of the model's,
+which adds M g e to the unactuated row's gravity torque). It is stepped by
 semi-implicit Euler at the control period. Over 17 ms (15 ms of observation and 2 ms of
 command latency) it runs 17 steps of (28); a numba kernel keeps that to some
 microseconds a cycle.
