@@ -290,8 +290,9 @@ class Catch:
         """Take over at lift-off (the estimator updated this cycle); `predictor` has the
         torques the stand-up sent so far."""
         self.predictor = predictor
-        self.observer.start(*self.coordinates.read())
-        q, _, _ = self._predict()
+        q_m, dq_m = self.coordinates.read()
+        self.observer.start(q_m, dq_m)
+        q, _, _ = self._predict(q_m, dq_m)
         lo, hi = self._hip_range
         q2 = min(max(float(q[1]), lo), hi)
         self.plan = PosturePlan(q2, self.hip_end, self.config.posture_s)
@@ -310,14 +311,14 @@ class Catch:
         w = min(max(u - k, 0.0), 1.0)
         return (1.0 - w) * self.K[k] + w * self.K[k + 1]
 
-    def _predict(self) -> tuple[np.ndarray, np.ndarray, tuple]:
+    def _predict(self, q_m: np.ndarray, dq_m: np.ndarray) -> tuple[np.ndarray, np.ndarray, tuple]:
         """(28)'s q [rad], dq [rad/s] and D, C, G for when this cycle's command acts,
-        predicted from the readings over the delay; `x` moved on with them. The
+        predicted over the delay from the state as read, `q_m`, `dq_m`; `x` moved on
+        with them. The
         estimate's CoM (the whole robot's, from the dynamics library) is kept and moved
         by the model's change, so that the model's CoM error does not enter twice (the
         observer's own correction is added where the deviation is judged)."""
         model = self.model
-        q_m, dq_m = self.coordinates.read()
         q, dq = self.predictor.predict(model, q_m, dq_m, self.observer.error_m)
         terms = model.terms(q, dq)
         x = self.x
@@ -339,7 +340,7 @@ class Catch:
         q_m, dq_m = self.coordinates.read()
         D_m, _, G_m = model.terms(q_m, dq_m)
         error = self.observer.update(q_m, dq_m, D_m, G_m)
-        q, dq, (D, C, G) = self._predict()
+        q, dq, (D, C, G) = self._predict(q_m, dq_m)
         x = self.x
         # (30)'s prediction, one cycle ahead of the state the command meets.
         self.theta_pred_rad = float(x[IDX["theta_rad"]] + x[IDX["theta_dot_radps"]] * self.dt)
@@ -383,8 +384,9 @@ class Catch:
         # yaw of the torso the sagittal model does not see) is held at zero by their
         # drives' position gains about the predicted state, which the drives close on
         # their own encoders: closed on the delayed reading, the joints' stiffness made
-        # that mode oscillate at 20 Hz from some 5 ms of latency. About the state the
-        # command meets, the gains add nothing to the QP's sum.
+        # that mode oscillate at some 16 Hz at 15 ms of latency, the hips at their peak
+        # torque. About the state the command meets, the gains add nothing to the QP's
+        # sum.
         hips = self._hips
         cmd.tau_ff[hips] = 0.5 * tau[1]
         cmd.q_ref[hips], cmd.dq_ref[hips] = q[1], dq[1]
