@@ -23,8 +23,8 @@ momentum observer finds (`standup_observer`: the true CoM lies e ahead of the mo
 which adds M g e to the unactuated row's gravity torque). It is stepped by
 semi-implicit Euler at the control period. Over 17 ms (15 ms of observation and 2 ms of
 command latency) it runs 17 steps of (28); as a numba kernel that costs 42 us a cycle
-(p50, on a host loaded to 6.6, where one `DoublePendulum.terms` call from Python costs
-8 us).
+(p50, on a host loaded to 6.6, where one call from Python of
+`wheelleg.models.double_pendulum.DoublePendulum.terms` costs 8 us).
 
 This prediction is over the delay only; the stand-up then predicts the CoM deviation
 one more cycle ahead from the predicted state, as (30)'s text says
