@@ -103,6 +103,7 @@ controllers:
     sway_pitch_rad: 0.003
     sway_fade_s: 1
     identify_s: 5
+    scissor_corner_hz: 1
   lqr:
     theta: 100
     wheel_angle: 0.111111
@@ -111,6 +112,7 @@ controllers:
     torque: 0.00390625
     heading: 4
     heading_rate: 1.5625
+    scissor_rate: 1
   com_height:
     sway_hz: 3.5
     band_ratio: 1.5

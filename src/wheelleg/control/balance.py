@@ -2,14 +2,21 @@
 
 Two layers, as in the paper. The balance controller is the LQR on the wheeled inverted
 pendulum, u = -K~ (x_hat - x_ref) (15), with K~ rescheduled every 5 cycles from the
-live h, I_theta, I_gamma (12)-(14); it drives the hub motors in torque. The body motion
-controller holds hips, knees and arms in position control on the balanced stance of
-the current CoM height reference (the CoM straight over the axle, found through the CoM
-Jacobian (29)), with the static joint torques as feed-forward.
+live h, I_theta, I_gamma (12)-(14); it drives the hub motors in torque. Its yaw part
+is solved (9)-(10) on a model the paper's rigid body has not: the torso yawing on the
+legs' position loops against the axle, where the torques act (the legs' scissor,
+`models/scissor_yaw.py`, rebuilt when h has moved 2 mm). Closed on the torso's yaw
+alone, the rigid gain drives that 6-8 Hz mode unstable; on the model, the gain damps
+it from the scissor the estimator measures in the legs' joints, and the heading stays
+the torso's. The body motion controller holds hips, knees and arms in position control
+on the balanced stance of the current CoM height reference (the CoM straight over the
+axle, found through the CoM Jacobian (29)), with the static joint torques as
+feed-forward.
 
 The operator moves the references: the wheel-angle references advance at the speeds of
 the rate-limited v_ref and yaw rate, and a steady acceleration adds the tilt and torque
-that hold it (so the robot leans into it instead of lagging). The CoM height reference
+that hold it (so the robot leans into it instead of lagging; a yaw acceleration, the
+torque and the scissor that turn the yaw model with it). The CoM height reference
 moves at a limited rate between the lowest and highest balanced stance; a height out of
 that range is refused with a logged reason. With a path on the map, the path moves them
 instead (`control/path_tracker.py`, from the pose estimate), and the operator's speed
@@ -41,8 +48,10 @@ from wheelleg.control.lqr import DEFAULT_WEIGHTS, GainSchedule, LqrWeights
 from wheelleg.control.path_follower import CrawlPath
 from wheelleg.control.path_tracker import CurvatureTracker
 from wheelleg.control.posture import balanced_stance
+from wheelleg.control.prediction import REFRESH_H_M
 from wheelleg.control.time_law import min_jerk
 from wheelleg.control.types import Command, Observation, OperatorCommand
+from wheelleg.models.scissor_yaw import ScissorModel
 from wheelleg.robot.dynamics import Dynamics
 from wheelleg.robot.joints import WHEELS
 from wheelleg.robot.params import GRAVITY_MPS2
@@ -50,6 +59,7 @@ from wheelleg.robot.params import GRAVITY_MPS2
 _THETA, _THETA_DOT = IDX["theta_rad"], IDX["theta_dot_radps"]
 _PHI_L, _PHI_R = IDX["phi_left_rad"], IDX["phi_right_rad"]
 _RATE_L, _RATE_R = IDX["phi_dot_left_radps"], IDX["phi_dot_right_radps"]
+_SCISSOR, _SCISSOR_RATE = IDX["scissor_rad"], IDX["scissor_rate_radps"]
 _WHEEL_L, _WHEEL_R = WHEELS
 
 
@@ -97,6 +107,13 @@ class BalanceConfig:
     """Once the operator has asked for a CoM height, the sway runs while the robot is
     asked to stand still, until the identifier has learned this long at the current
     stance [s]."""
+    scissor_corner_hz: float = 1.0
+    """Corner of the high-pass on the legs' scissor deflection the yaw gain acts on [Hz].
+    A turn's resistance, the tyres' scrub, reaches the torso through the legs' rigid yaw
+    while the hub motors' reactions bend them: a steady deflection (2 degrees at 1 rad/s
+    on the spot, MuJoCo) that the model cannot know, which the gain would fight. Between
+    the yaw loop's slowest pole (0.25 Hz) and the scissor's 5-8 Hz: 10 degrees of phase
+    lead on the mode, a quarter of the deflection at the former."""
 
 
 _STANCES: dict[tuple, np.ndarray] = {}
@@ -236,6 +253,11 @@ class BalanceController:
         self.reference = FlatReference(self.params, self.config, dt_s)
         self.kp, self.kd = joint_gains(self.params)
         self.kp[list(WHEELS)] = self.kd[list(WHEELS)] = 0.0
+        self._scissor = ScissorModel(estimator.dyn, self.kp, self.kd,
+                                     self.params.joints[3].damping_nms)
+        """The yaw with the legs' scissor, on these position loops' gains."""
+        self._scissor_h: float | None = None
+        self._scissor_gain = dt_s / (dt_s + 1.0 / (2 * pi * self.config.scissor_corner_hz))
         self._feet = [f"{s}_wheel" for s in self.params.sides]
         self.events = EventList() if events is None else events
         self.command = Command(kp=self.kp.copy(), kd=self.kd.copy())
@@ -273,10 +295,12 @@ class BalanceController:
             self._handed_height = None
             self._keep_asked = True
         self._cycle = 0
+        self._scissor_h = None
         self._pendulum = self.estimator.dyn.pendulum()
         self._schedule()
         self._support()
         self._error = np.zeros(6)
+        self._scissor_mean = x[IDX["scissor_rad"]] * self.half_track / self.R
         q, dq = np.zeros(len(self.kp)), np.zeros(len(self.kp))
         self.stances.write(self.h_ref, 0.0, q, dq)
         self._joint_offset = observation.q[self._body] - q[self._body]
@@ -301,9 +325,15 @@ class BalanceController:
         self.h_target = h
 
     def _schedule(self) -> None:
-        """Every `schedule_period` cycles: K~ from h, I_theta, I_gamma (12)-(15)."""
+        """Every `schedule_period` cycles: K~ from h, I_theta, I_gamma (12)-(15); the yaw's
+        from the model with the legs' scissor, (9)-(10) on it, when h has moved."""
         pend = self._pendulum
         self.h_m, self.I_theta = pend.h_m, pend.I_theta_kgm2
+        if self._scissor_h is None or abs(pend.h_m - self._scissor_h) >= REFRESH_H_M:
+            self._scissor_h = pend.h_m
+            self._scissor_yaw = model = self._scissor()
+            self.schedule.scissor(model)
+            self.estimator.yaw_model(*model.linearize())
         self.K = self.schedule.update(pend.h_m, pend.I_theta_kgm2, pend.I_gamma_kgm2)
         self.estimator.pendulum_model(pend.h_m, pend.I_theta_kgm2, pend.I_gamma_kgm2)
 
@@ -383,8 +413,12 @@ class BalanceController:
         theta_ref, dtheta_ref, dphi_s, u_s = self.reference.step(
             v_cmd, self.h_m, self.I_theta,
             (self._sway_amplitude, self._sway_phase, self._sway_w))
-        self.yaw_rate_ref = _toward(self.yaw_rate_ref, yaw_cmd, c.yaw_accel_max_radps2 * dt)
-        turn = self.yaw_rate_ref * self.half_track / self.R
+        yaw_rate_ref = self.yaw_rate_ref
+        self.yaw_rate_ref = _toward(yaw_rate_ref, yaw_cmd, c.yaw_accel_max_radps2 * dt)
+        k = self.half_track / self.R  # wheel angle per radian of yaw
+        turn = self.yaw_rate_ref * k
+        # The scissor and the torque with which the yaw model follows the reference.
+        c_ref, u_d = self._scissor_yaw.turning(turn, k * (self.yaw_rate_ref - yaw_rate_ref) / dt)
         # Wheel-angle references advance at the reference rates; the error the LQR sees
         # is saturated by dragging the reference along.
         e = self._error
@@ -398,11 +432,17 @@ class BalanceController:
         e[0] = x[_THETA] - theta_ref
         e[3] = x[_THETA_DOT] - dtheta_ref
         u = self.K @ e
+        # The scissor's share of u_d = M_R - M_L, on its error in wheel-angle units, and
+        # the reference's torque.
+        k_c, k_dc = self.schedule.K_scissor
+        e_c = k * x[_SCISSOR] - c_ref
+        self._scissor_mean += self._scissor_gain * (e_c - self._scissor_mean)
+        u_c = 0.5 * (k_c * (e_c - self._scissor_mean) + k_dc * k * x[_SCISSOR_RATE] - u_d)
         cmd = self.command
         cmd.tau_ff[:] = self._tau_body
         # (15) about the reference trajectory, with its feed-forward torque.
-        cmd.tau_ff[_WHEEL_L] = 0.5 * u_s - u[0]
-        cmd.tau_ff[_WHEEL_R] = 0.5 * u_s - u[1]
+        cmd.tau_ff[_WHEEL_L] = 0.5 * u_s - u[0] + u_c
+        cmd.tau_ff[_WHEEL_R] = 0.5 * u_s - u[1] - u_c
         # Body motion: the stance of the moving height reference, for the model's CoM
         # height that puts the true one there.
         h_prev = self.h_ref

@@ -9,14 +9,16 @@ library:
   velocity in Sigma_w, the CoM tilt theta (the angle of the CoM from the z axis about
   the wheel axis) and its rate, the wheel angles and rates of (7) (their mean from the
   absolute wheel angles, encoder plus the calf's own pitch; their difference from the
-  torso's yaw), the forward speed R_w * (wheel spin) and the yaw rate;
+  torso's yaw), the forward speed R_w * (wheel spin) and the yaw rate; the axle's yaw
+  against the torso's and its rate (the legs' scissor), from the legs' kinematics;
 - the planar pose of Sigma_w in the operator's map (`control/pose.py`), carried through
   every mode without a reset.
 
 Every reading arrives `latency_s` after it was sampled, and a command acts
 `command_latency_s` after it is sent: the estimate handed to the controllers is for the
 time the command made from it will act. While a controller balances, the pendulum
-model predicts it from the torques sent (`control/prediction.py`); otherwise it is
+model predicts it from the torques sent (`control/prediction.py`; the yaw by the
+controller's model with the legs' scissor, once it has given one); otherwise it is
 carried on at the estimated rates. `measured` keeps the estimate at the sampling time.
 
 Rates (gyro, joint velocities) pass a first-order low-pass before use: differentiated
@@ -43,17 +45,21 @@ from wheelleg.robot.tree import IMU_SITE, build_tree
 ESTIMATE_FIELDS = ("theta_rad", "theta_dot_radps", "com_x_m", "com_z_m", "com_vx_mps",
                    "com_vz_mps", "v_mps", "yaw_rate_radps", "phi_left_rad", "phi_right_rad",
                    "phi_dot_left_radps", "phi_dot_right_radps", "pose_x_m", "pose_y_m",
-                   "heading_rad", "torso_roll_rad", "torso_pitch_rad")
+                   "heading_rad", "torso_roll_rad", "torso_pitch_rad", "scissor_rad",
+                   "scissor_rate_radps")
 """Fields of the estimate vector, in order (SI units in each name). The pose is Sigma_w's
 (the axle midpoint and its heading) in the map frame; torso roll and pitch are ZYX
-angles of the estimated attitude."""
+angles of the estimated attitude; the scissor is the axle's yaw against the torso's
+(the legs' fore-and-aft antiphase, `wheelleg.models.scissor_yaw`), from the legs'
+kinematics."""
 IDX = {name: i for i, name in enumerate(ESTIMATE_FIELDS)}
 _PENDULUM = [IDX[k] for k in ("theta_rad", "phi_left_rad", "phi_right_rad", "theta_dot_radps",
                               "phi_dot_left_radps", "phi_dot_right_radps")]
 """The estimate's entries of the pendulum state x of (7), in its order."""
 _CARRIED = [(IDX[a], IDX[b]) for a, b in (
     ("theta_rad", "theta_dot_radps"), ("com_x_m", "com_vx_mps"), ("com_z_m", "com_vz_mps"),
-    ("phi_left_rad", "phi_dot_left_radps"), ("phi_right_rad", "phi_dot_right_radps"))]
+    ("phi_left_rad", "phi_dot_left_radps"), ("phi_right_rad", "phi_dot_right_radps"),
+    ("scissor_rad", "scissor_rate_radps"))]
 """(value, rate) pairs carried on at their rate over the delay when no model predicts."""
 
 
@@ -229,15 +235,28 @@ class Estimator:
         yaw_rate = ux * gx + uy * gy + uz * gz  # about the world vertical
         x[6], x[7] = self.wheel_radius * 0.5 * (spin[0] + spin[1]), yaw_rate
         # The pendulum's wheel angles (7): their mean from the wheels, their difference
-        # from the torso's yaw. The wheels' own difference also holds the legs
-        # scissoring fore and aft on their joints' stiffness (a 20 Hz mode the rigid
-        # model has not), which a yaw loop closed on it drives unstable at a few ms of
-        # delay; the torso, which carries the yaw inertia, is still at that frequency.
+        # from the torso's yaw (the heading the operator steers). The wheels' own
+        # difference also holds the legs scissoring fore and aft on their joints'
+        # stiffness, the axle yawing against the torso (`models/scissor_yaw.py`), which
+        # the rigid model has not; the balance controller's yaw model has it, measured
+        # apart below.
         if not first:
             self._yaw += yaw_rate * self.dt
         d, rate_d = self._yaw_lever * self._yaw, self._yaw_lever * yaw_rate
         phi_s, spin_s = 0.5 * (phi[0] + phi[1]), 0.5 * (spin[0] + spin[1])
         x[8], x[9], x[10], x[11] = phi_s - d, phi_s + d, spin_s - rate_d, spin_s + rate_d
+        # That scissor, measured where it is, in the legs' joints: the axle's heading
+        # against the torso's, and its rate from the joints' (the wheels' centres'
+        # velocities less the torso's own yaw rate; no tyre slip in either).
+        jl, jr = dyn.wheel_joint_ids
+        left, right = dyn.data.oMi[jl], dyn.data.oMi[jr]
+        ax, ay, _ = (left.translation - right.translation).tolist()
+        dax, day, _ = (left.rotation @ velocities[jl].linear
+                       - right.rotation @ velocities[jr].linear).tolist()
+        w, qx, qy, qz = att.q
+        torso = atan2(2.0 * (w * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
+        x[17] = (atan2(-ax, ay) - torso + pi) % (2 * pi) - pi
+        x[18] = (ax * day - ay * dax) / (ax * ax + ay * ay) - yaw_rate
         a = self.dt / self.config.still_time_s
         self._spin = lp = (self._spin[0] + a * (spin[0] - self._spin[0]),
                            self._spin[1] + a * (spin[1] - self._spin[1]))
@@ -320,6 +339,14 @@ class Estimator:
             return
         if self.balancing and self.predictor is not None:
             x[_PENDULUM] = self.predictor.predict(m[_PENDULUM])
+            # The yaw with the scissor, z = [phi_t, phi_c, dphi_t, dphi_c] (wheel-angle
+            # units), by its own model when the controller has given one.
+            k = self._yaw_lever
+            z = self.predictor.predict_yaw(np.array((
+                0.5 * (m[9] - m[8]), k * m[17], 0.5 * (m[11] - m[10]), k * m[18])))
+            phi_s, rate_s = 0.5 * (x[8] + x[9]), 0.5 * (x[10] + x[11])
+            x[8], x[9], x[10], x[11] = phi_s - z[0], phi_s + z[0], rate_s - z[2], rate_s + z[2]
+            x[17], x[18] = z[1] / k, z[3] / k
             x[6] = self.wheel_radius * 0.5 * (x[10] + x[11])
             r = np.hypot(m[2], m[3])
             x[2], x[3] = r * sin(x[0]), r * cos(x[0])
@@ -365,3 +392,9 @@ class Estimator:
         """The balancing posture's pendulum (12)-(14), for the prediction."""
         if self.predictor is not None:
             self.predictor.model(h_m, I_theta_kgm2, I_gamma_kgm2)
+
+    def yaw_model(self, A: np.ndarray, B: np.ndarray) -> None:
+        """The balancing posture's yaw with the legs' scissor, for the prediction
+        (`wheelleg.models.scissor_yaw.ScissorYaw.linearize`)."""
+        if self.predictor is not None:
+            self.predictor.yaw_model(A, B)

@@ -12,6 +12,10 @@ structure of the model: with the robot symmetric and Q, R symmetric in the two w
 (`wheelleg.models.wheeled_inverted_pendulum.SPLIT`), each with one input. The yaw ARE
 has a closed form; the pitch ARE is tracked by a Newton-Kleinman iteration warm-started
 from the previous gain: one 4x4 Lyapunov solve per update, converging quadratically.
+
+The balance controller replaces the rigid yaw block by a model with the legs' scissor
+compliance (`GainSchedule.scissor`): closed on the torso's yaw, which the torque reaches
+only through the legs, the rigid block's gains drive that mode unstable (docs/engines.md).
 """
 
 from __future__ import annotations
@@ -23,6 +27,7 @@ import numpy as np
 from scipy.linalg import solve_continuous_are
 
 from wheelleg.control.pitch_newton import pitch_newton
+from wheelleg.models.scissor_yaw import ScissorYaw
 from wheelleg.models.wheeled_inverted_pendulum import (
     INPUT_SPLIT,
     SPLIT,
@@ -64,6 +69,13 @@ class LqrWeights:
     makes the wheels chatter in yaw (seen in campaigns at 0.3 rad)."""
     heading_rate: float = 1.0 / 0.8**2
     """Weight on the yaw-rate error [1/(rad/s)^2] (0.8 rad/s)."""
+    scissor_rate: float = 1.0 / 1.0**2
+    """Weight on the axle's yaw rate against the torso's, the legs scissoring
+    (`wheelleg.models.scissor_yaw`) [1/(rad/s)^2] (1 rad/s, as loose as the yaw rate's
+    own. The gain on the model damps the mode without it, at a damping ratio of
+    0.37-0.64 over 17-27 ms of delay with the scissor's stiffness off by -30 % to
+    +50 %; with it 0.52-0.80, and 0.40-0.75 at 0.5 rad/s: the least damping is largest
+    near 1 rad/s)."""
     yaw_lever: float = field(default=DEFAULT.geometry.wheel_distance
                              / (2 * DEFAULT.geometry.wheel_radius), metadata={"tunable": False})
     """phi_d per radian of heading, L_3 / (2 R_w) [-]: heading = 2 R_w phi_d / L_3 (the
@@ -101,6 +113,14 @@ class LqrWeights:
         """Q (2, 2) and R (scalar) of the yaw block, z_y = [phi_d, dphi_d], u_d = M_R - M_L."""
         _, _, wd, wdr = self._wheel_weights()
         return np.diag([2.0 * wd, 2.0 * wdr]), 0.5 * self.torque
+
+    def scissor_yaw(self) -> tuple[np.ndarray, float]:
+        """Q (4, 4) and R (scalar) of the yaw with the legs' scissor, z = [phi_t, phi_c,
+        dphi_t, dphi_c] (`wheelleg.models.scissor_yaw`): the yaw block's weights on the
+        torso's yaw and rate, `scissor_rate` on the scissor's (in wheel-angle units)."""
+        Q_y, r = self.yaw()
+        Q = np.diag([Q_y[0, 0], 0.0, Q_y[1, 1], self.scissor_rate / self.yaw_lever**2])
+        return Q, r
 
 
 DEFAULT_WEIGHTS = LqrWeights()
@@ -205,7 +225,10 @@ class GainSchedule:
     positive definite, which certifies that K_k still stabilizes the new model (the
     condition for Newton-Kleinman to converge). Otherwise, after `max_newton` steps, or
     on the first call, the pitch ARE is solved exactly by SciPy (cold path, a few hundred
-    microseconds: make the first call at start-up). Yaw block: closed form, every update.
+    microseconds: make the first call at start-up). Yaw block: closed form, every update,
+on the rigid robot of (7); once `scissor` has given it the model with the legs' scissor
+compliance (`wheelleg.models.scissor_yaw`), the gain of that model instead, solved by
+warm Newton-Kleinman (SciPy on the first call) only when the posture has moved.
 
     The gain acts on the state error of `LqrWeights`: u = [M_L, M_R] = -K (x - x_ref).
     """
@@ -224,7 +247,14 @@ class GainSchedule:
         Q_y, r_y = weights.yaw()
         self._yaw_weights = (Q_y[0, 0], Q_y[1, 1], r_y)
         self._q_triu = self._Q_p[_TRIU]
+        self._Q_s, self._r_s = weights.scissor_yaw()
+        self._s_triu = self._Q_s[_TRIU]
         self._K_pitch: np.ndarray | None = None
+        self._K_yaw: np.ndarray | None = None
+        self._K_torso: tuple[float, float] | None = None
+        self.K_scissor = np.zeros(2)
+        """Gains on the scissor (phi_c [N m/rad], dphi_c [N m s/rad]) of u_d = M_R - M_L:
+        u_d = -K_scissor z_c; zero until `scissor` gives the yaw its model."""
         self.K = np.zeros((2, 6))
         """The latest gain (2, 6) [N m/rad, N m s/rad]: u = -K x."""
         self.last_method = ""
@@ -233,8 +263,8 @@ class GainSchedule:
         """Newton-Kleinman steps tried by the last update (0: no warm start to try)."""
 
     def reset(self) -> None:
-        """Forget the warm start: the next update solves exactly."""
-        self._K_pitch = None
+        """Forget the warm starts: the next update and scissor solve exactly."""
+        self._K_pitch = self._K_yaw = None
 
     def update(self, h_m: float, I_theta_kgm2: float, I_gamma_kgm2: float) -> np.ndarray:
         """K~ (2, 6) of (15) at CoM distance `h_m` [m] (12), pitch inertia about the
@@ -250,19 +280,47 @@ class GainSchedule:
         else:
             self.last_method = "newton"
         self._K_pitch = K_p
-        K_y = _yaw_gains(*self._model.yaw_coefficients(I_gamma_kgm2), *self._yaw_weights)
+        K_y = self._K_torso or _yaw_gains(*self._model.yaw_coefficients(I_gamma_kgm2),
+                                          *self._yaw_weights)
         self.K = assemble_gain(K_p, K_y)
         return self.K
+
+    def scissor(self, model: ScissorYaw) -> np.ndarray:
+        """The yaw gain (4,) of (9)-(10) on the model with the legs' scissor, z = [phi_t,
+        phi_c, dphi_t, dphi_c]: from the next `update` on, the torso's yaw and rate take
+        its first and third gains in K, and `K_scissor` the other two. Called when the
+        posture has moved (the model is the posture's, not a tuning). Its rows 0, 1 are
+        kinematics too, so the pitch's warm Newton-Kleinman serves; SciPy when it does
+        not certify, and on the first call."""
+        A, B = model.linearize()
+        K = None
+        if self._K_yaw is not None:
+            K, _ = self._newton(self._K_yaw, A[2:], B[2:, 0], self._r_s, self._s_triu)
+        if K is None:
+            K = lqr(A, B, self._Q_s, np.array([[self._r_s]]))[0][0]
+        self._K_yaw = K
+        self._K_torso = (float(K[0]), float(K[2]))
+        self.K_scissor = K[[1, 3]]
+        return K
 
     def _pitch_newton(self, A_free: np.ndarray, b: np.ndarray) -> np.ndarray | None:
         """Warm Newton-Kleinman on the pitch ARE of rows 2, 3 of A (2, 4) and B (2,); None
         when it does not certify (`pitch_newton.pitch_newton`)."""
+        K, self.last_steps = self._newton(self._K_pitch, A_free, b, self._r_p, self._q_triu)
+        return K
+
+    def _newton(self, K0: np.ndarray, A_free: np.ndarray, b: np.ndarray, r: float,
+                q_triu: np.ndarray) -> tuple[np.ndarray | None, int]:
+        """Warm Newton-Kleinman from the gain `K0` (4,) on the ARE of a 4-state model whose
+        rows 0, 1 are kinematics, rows 2, 3 of A (2, 4) and B (2,) given, R = `r`, Q by
+        its upper triangle `q_triu`: the gain (None when it does not certify) and the
+        steps tried."""
         K = np.empty(4)
         rows, cols = _TRIU
         try:
-            converged, self.last_steps = pitch_newton(
-                self._K_pitch, A_free, b, self._r_p, self._q_triu, rows, cols, _LYAP_C,
-                _LYAP_T, _FULL, self.step_tol**2, self.max_newton, K)
+            converged, steps = pitch_newton(K0, A_free, b, r, q_triu, rows, cols, _LYAP_C,
+                                            _LYAP_T, _FULL, self.step_tol**2,
+                                            self.max_newton, K)
         except np.linalg.LinAlgError:  # a singular Lyapunov equation: no certificate
-            self.last_steps, converged = self.max_newton, False
-        return K if converged else None
+            steps, converged = self.max_newton, False
+        return (K if converged else None), steps
