@@ -128,3 +128,10 @@ def still_observation(q: np.ndarray, pitch_rad: float, t_s: float = 0.0,
                        imu_accel_mps2=9.81 * up, q=np.asarray(q, dtype=float),
                        dq=np.zeros(N_ACTUATED), ankle_force_n=np.zeros((2, 3)),
                        ankle_torque_nm=np.zeros((2, 3)))
+
+
+def scissor_rate(tel: dict[str, np.ndarray]) -> np.ndarray:
+    """The axle's true yaw rate against the torso's [rad/s] in a run's telemetry: the
+    legs scissoring (`wheelleg.models.scissor_yaw`)."""
+    torso = np.gradient(np.unwrap(tel["torso_yaw_rad"]), tel["time_s"])
+    return tel["yaw_rate_radps"] - torso

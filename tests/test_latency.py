@@ -1,8 +1,9 @@
 """Latency in closed loop: with 15 ms of observation latency and 2 ms of command
 latency the balancing robot drives and turns on the spot, its yaw loop quiet (it
 oscillated at 6 ms and fell at 12 ms before the prediction over the delay and the yaw
-loop closed on the torso), and the robot stands up from kneeling. The latency sweep of every mode is
-benchmarks/sweep_latency.py."""
+loop closed on the torso), and the robot stands up from kneeling; with 20 ms the
+legs' scissoring, which the yaw loop closed on the torso alone let ring, dies out.
+The latency sweep of every mode is benchmarks/sweep_latency.py."""
 
 from __future__ import annotations
 
@@ -10,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
+from closed_loop import scissor_rate
 from wheelleg.control.types import Mode
 from wheelleg.eval.runner import run_scenario
 from wheelleg.eval.telemetry import read_telemetry
@@ -55,3 +57,27 @@ def test_stands_up_with_15_ms_of_latency(tmp_path: Path):
     up = np.flatnonzero((tel["mode"] == Mode.STANDUP.value) & (tel["contacts_knee"] == 0))
     assert up.size and tel["contacts_knee"][up[0]:].max() == 0
     assert m["knee_recontacts"] == 0
+
+
+def test_the_legs_scissoring_dies_out_with_20_ms_of_latency(tmp_path: Path):
+    """The calves pushed fore and aft in antiphase set the axle yawing against the torso
+    (the legs' scissor, 6-8 Hz); with 20 ms of observation and 2 ms of command latency
+    the yaw loop damps it: within half a second it is down to a tenth of its first
+    swing and stays there. A loop that sees only the torso's yaw let it ring for
+    seconds at a damping ratio of 0.04 (MuJoCo) and grow on PyBullet (docs/engines.md)."""
+    push = 1.0
+    scenario = Scenario.model_validate({
+        "description": "scissor", "duration_s": 2.0,
+        "robot": {"initial": {"mode": "balance", "pose": "stand"}},
+        "sensors": {"latency_ms": 20, "command_latency_ms": 2},
+        "disturbances": {"pushes": [
+            {"t_s": push, "body": f"{side}_calf", "force_n": [sign * 150.0, 0.0, 0.0],
+             "duration_s": 0.02} for side, sign in (("left", -1.0), ("right", 1.0))]},
+    })
+    m = run_scenario(scenario, tmp_path, plots=False).metrics
+    assert m["completed"] and not m["fell"]
+    tel = read_telemetry(tmp_path / "telemetry.parquet")
+    t, rate = tel["time_s"], np.abs(scissor_rate(tel))
+    first = rate[(t > push) & (t < push + 0.2)].max()
+    assert first > 0.3  # the pushes did set the legs scissoring
+    assert rate[t > push + 0.5].max() < 0.1 * first

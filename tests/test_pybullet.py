@@ -10,7 +10,7 @@ import pytest
 pytest.importorskip("pybullet", reason="the pybullet package is not installed "
                                        "(pip install 'wheelleg[pybullet]')")
 
-from closed_loop import closed_loop
+from closed_loop import closed_loop, scissor_rate
 from wheelleg.cli import main
 from wheelleg.control.events import EventList
 from wheelleg.eval.campaign import RandomizationSpec, run_campaign
@@ -79,7 +79,9 @@ def test_the_sensors_read_alike_at_rest_on_both_engines():
 
 def test_a_short_balance_run_on_pybullet_stays_up(tmp_path):
     """The MuJoCo-tuned balance controller, unchanged, drives off and turns on PyBullet:
-    no fall, no body contact, upright, the speed tracked."""
+    no fall, no body contact, upright, the speed tracked, and the legs' scissoring that
+    the turn's step sets off damped out within 0.4 s (a yaw loop that saw only the
+    torso let it grow from 0.4 to 2.5 rad/s in that time, docs/engines.md)."""
     sc = scenario("stand", "balance", operator={"timeline": [
         {"t_s": 0.2, "v_mps": 0.6, "ramp_s": 0.5}, {"t_s": 1.0, "yaw_rate_radps": 0.4}]})
     loop, tel = closed_loop(sc, telemetry=tmp_path / "telemetry.parquet", engine="pybullet")
@@ -91,6 +93,7 @@ def test_a_short_balance_run_on_pybullet_stays_up(tmp_path):
     late = tel["time_s"] > 1.2
     assert np.abs(tel["v_mps"][late] - 0.6).max() < 0.1
     assert tel["yaw_rate_radps"][tel["time_s"] > 1.6].mean() == pytest.approx(0.4, abs=0.1)
+    assert np.abs(scissor_rate(tel)[tel["time_s"] > 1.4]).max() < 0.1
     assert isinstance(loop.events, EventList)
 
 
