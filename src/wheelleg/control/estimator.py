@@ -246,17 +246,15 @@ class Estimator:
         phi_s, spin_s = 0.5 * (phi[0] + phi[1]), 0.5 * (spin[0] + spin[1])
         x[8], x[9], x[10], x[11] = phi_s - d, phi_s + d, spin_s - rate_d, spin_s + rate_d
         # That scissor, measured where it is, in the legs' joints: the axle's heading
-        # against the torso's, and its rate from the joints' (the wheels' centres'
-        # velocities less the torso's own yaw rate; no tyre slip in either).
-        jl, jr = dyn.wheel_joint_ids
-        left, right = dyn.data.oMi[jl], dyn.data.oMi[jr]
-        ax, ay, _ = (left.translation - right.translation).tolist()
-        dax, day, _ = (left.rotation @ velocities[jl].linear
-                       - right.rotation @ velocities[jr].linear).tolist()
+        # against the torso's (no tyre slip), and its rate through the rates' low-pass.
+        c_h, s_h = dyn.heading
         w, qx, qy, qz = att.q
         torso = atan2(2.0 * (w * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
-        x[17] = (atan2(-ax, ay) - torso + pi) % (2 * pi) - pi
-        x[18] = (ax * day - ay * dax) / (ax * ax + ay * ay) - yaw_rate
+        scissor = (atan2(s_h, c_h) - torso + pi) % (2 * pi) - pi
+        if not first:
+            step = (scissor - x[17] + pi) % (2 * pi) - pi
+            x[18] += self._alpha * (step / self.dt - x[18])
+        x[17] = scissor
         a = self.dt / self.config.still_time_s
         self._spin = lp = (self._spin[0] + a * (spin[0] - self._spin[0]),
                            self._spin[1] + a * (spin[1] - self._spin[1]))
