@@ -185,8 +185,8 @@ def test_the_identifier_learns_the_height_error_from_newtons_law():
     none, and with 15 ms of observation latency (paired with the forces' own instant,
     not the prediction over the delay, which took it to -15.7 mm); without a sway it
     learns nothing and says zero. It reads the attitude estimate, not the simulator's
-    exact quaternion it read before issue 14, and errs more: after 9 s, -7.7 mm on the
-    real parts and on ideal sensors, -7.9 mm at 15 ms, against the true -6.3 mm (within
+    exact quaternion it read before issue 14, and errs more: after 9 s, -7.8 mm on the
+    real parts, -7.7 mm on ideal sensors, -7.8 mm at 15 ms, against the true -6.3 mm (within
     1.5 mm on the exact quaternion)."""
     from wheelleg.eval.runner import prepare
 

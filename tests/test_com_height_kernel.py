@@ -85,7 +85,8 @@ class ReferenceIdentifier:
         """Time the identifier has learned for [s] since the stance last moved."""
 
     def update(self, observation: Observation, x: np.ndarray, quat_wxyz: np.ndarray,
-               gyro_radps: tuple[float, float, float], moving: bool = False) -> float:
+               gyro_radps: tuple[float, float, float], moving: bool = False,
+               swaying: bool = True) -> float:
         """Take this cycle's sensors, the estimate vector `x` (`ESTIMATE_FIELDS`, this
         cycle's), the estimated torso attitude `quat_wxyz` (w, x, y, z, world from torso)
         and bias-corrected gyro rate `gyro_radps` [rad/s] (`control/attitude.py`),
@@ -141,7 +142,7 @@ class ReferenceIdentifier:
             self.learned_s = 0.0
         if abs(r - self.offset_m * B) > c.residual_max_m:
             self._hold_until = t + c.hold_s
-        elif t >= self._hold_until and self._pitch_ms > c.min_pitch_rms_rad**2:
+        elif swaying and t >= self._hold_until and self._pitch_ms > c.min_pitch_rms_rad**2:
             lam = self._lam_moving if moving else self._lam
             self._szz = lam * self._szz + B * B
             self._szr = lam * self._szr + B * r
@@ -169,9 +170,9 @@ def test_the_compiled_identifier_matches_the_python_one_in_closed_loop():
     update = identifier.update
     worst = [0.0]
 
-    def shadowed(observation, x, quat, gyro, moving=False):
-        out = update(observation, x, quat, gyro, moving)
-        assert ref.update(observation, x, quat, gyro, moving) == ref.offset_m
+    def shadowed(observation, x, quat, gyro, moving=False, swaying=True):
+        out = update(observation, x, quat, gyro, moving, swaying)
+        assert ref.update(observation, x, quat, gyro, moving, swaying) == ref.offset_m
         assert identifier.learning == ref.learning
         for a, b in ((out, ref.offset_m), (identifier.mass_kg, ref.mass_kg),
                      (identifier.learned_s, ref.learned_s),

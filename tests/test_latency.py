@@ -43,11 +43,13 @@ def test_balance_drives_and_turns_with_15_ms_of_latency(tmp_path: Path):
 
 def test_stands_up_with_15_ms_of_latency(tmp_path: Path):
     """The stand-up of `stand_recovery` with 15 ms of observation and 2 ms of command
-    latency, cut shortly after the hand-over: caught after the lift-off with no knee back
-    on the ground and no fall, and handed over at the median (ground truth). Without the
-    prediction over the delay the catch oscillated at 4 Hz and fell back onto its knees."""
+    latency, cut a second after it has risen to full height: caught after the lift-off
+    with no knee back on the ground and no fall, handed over at the median, and standing
+    at the height asked (ground truth). Without the prediction over the delay the catch
+    oscillated at 4 Hz and fell back onto its knees; with the CoM height identifier
+    learning from the legs' flexing after the rise, it stood at 0.735 m."""
     data = load_scenario("stand_recovery").model_dump(exclude={"name", "source"})
-    data.update(duration_s=6.0, expectations=[],
+    data.update(duration_s=12.5, expectations=[],
                 sensors={"model": "realistic", "latency_ms": 15, "command_latency_ms": 2})
     m = run_scenario(Scenario.model_validate(data), tmp_path, plots=False).metrics
     assert m["completed"] and not m["fell"] and m["body_contacts"] == 0
@@ -57,6 +59,7 @@ def test_stands_up_with_15_ms_of_latency(tmp_path: Path):
     up = np.flatnonzero((tel["mode"] == Mode.STANDUP.value) & (tel["contacts_knee"] == 0))
     assert up.size and tel["contacts_knee"][up[0]:].max() == 0
     assert m["knee_recontacts"] == 0
+    assert abs(m["com_height_end_m"] - 0.72) <= 0.005
 
 
 def test_the_legs_scissoring_dies_out_with_20_ms_of_latency(tmp_path: Path):

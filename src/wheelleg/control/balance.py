@@ -395,11 +395,11 @@ class BalanceController:
         moving = self.h_ref != self.h_target
         # The correction moves the stance no faster than a height command does. The
         # identifier pairs the ankle forces with the state of their own instant: the
-        # measured one, not the prediction over the delay.
+        # measured one, not the prediction over the delay; it learns from the sway.
         self._height_offset = _toward(
             self._height_offset, self.com_height.update(
                 observation, self.estimator.measured, self.estimator.quat,
-                self.estimator.attitude.rate, moving),
+                self.estimator.attitude.rate, moving, self._sway_amplitude > 0.0),
             c.height_rate_mps * dt)
         still = v_cmd == 0.0 and yaw_cmd == 0.0
         asked = self._h_asked is not None  # an operator's height is one to hold truly

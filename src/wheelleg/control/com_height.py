@@ -32,15 +32,19 @@ back by the attitude and forward by the gyro's integral, so that only the gyro's
 (smaller, in-band) noise remains.
 
 The balance controller provides the motion: a sway of a few millirad at `sway_hz`
-(`control/balance.py`), and any driving or push recovery adds to it. A push itself is
-an external force that Newton's law here does not see: samples whose residual jumps
-are dropped, and the identifier holds for `hold_s`. With too little motion it holds its
-estimate instead of forgetting it.
+(`control/balance.py`), and the identifier learns only while it sways: Newton's law
+above holds for a rigid turn of the body at its stance, which the sway is, and other
+motion in the band need not be (with 15 ms of observation latency the balanced robot's
+legs flex at 2.7 Hz after a stand-up, 5-11 mrad at the hips and knees against 0.7 mrad
+of torso pitch, and the slope of it read -16 mm for a true 0). A push itself is an
+external force that Newton's law here does not see: samples whose residual jumps are
+dropped, and the identifier holds for `hold_s`. With too little motion, or none of the
+sway, it holds its estimate instead of forgetting it.
 
 Its noise: in the campaign's worst sensors (gyro noise 0.01 rad/s, 1 kHz) the estimate
 scatters by some 2-3 mm (1 sigma) after `memory_s`. Its bias comes from the attitude
 estimate (`control/attitude.py`) it reads: with 6.3 mm of true error it learns -7.7 mm
-on ideal sensors and on the real parts after 9 s, and -7.9 mm with 15 ms of latency
+on ideal sensors and -7.8 mm on the real parts after 9 s, -7.8 mm with 15 ms of latency
 (2026-12-18); on the simulator's exact attitude it was within 1.5 mm, bounded by the
 loaded rolling radius (0.1 % of it is about 1 mm of height). Its time constant is
 `memory_s`. The forces are as old as the readings: the state they are paired with is
@@ -144,7 +148,7 @@ class ComHeightIdentifier:
             c.offset_max_m, IDX["phi_left_rad"], IDX["phi_right_rad"], IDX["com_x_m"],
             IDX["com_z_m"]))
         self._state = np.zeros(_STATE)
-        self._inputs = np.zeros(7)
+        self._inputs = np.zeros(8)
         self.reset()
 
     def reset(self) -> None:
@@ -161,18 +165,21 @@ class ComHeightIdentifier:
         """Time the identifier has learned for [s] since the stance last moved."""
 
     def update(self, observation: Observation, x: np.ndarray, quat_wxyz: np.ndarray,
-               gyro_radps: tuple[float, float, float], moving: bool = False) -> float:
+               gyro_radps: tuple[float, float, float], moving: bool = False,
+               swaying: bool = True) -> float:
         """Take this cycle's sensors, the estimate vector `x` (`ESTIMATE_FIELDS`, this
         cycle's, at the readings' instant as the forces and the attitude are:
         `wheelleg.control.estimator.Estimator.measured`), the estimated torso attitude
         `quat_wxyz` (w, x, y, z, world from torso) and bias-corrected gyro rate
         `gyro_radps` [rad/s] (`control/attitude.py`), `moving` when the stance is
-        changing; returns `offset_m`."""
+        changing, `swaying` while the balance controller sways the body (it learns only
+        then); returns `offset_m`."""
         dyn, inputs, st = self.dyn, self._inputs, self._state
         inputs[0] = observation.time_s
         inputs[1], inputs[2] = dyn.heading
         inputs[3:6] = gyro_radps
         inputs[6] = moving
+        inputs[7] = swaying
         left, right = self._calves
         com_height_step(inputs, observation.ankle_force_n, dyn.rotation(left),
                         dyn.rotation(right), quat_wxyz, x, st, self._sos, self._filters,
@@ -224,11 +231,13 @@ def com_height_step(inputs: np.ndarray, ankle_force_n: np.ndarray, R_left: np.nd
                     state: np.ndarray, sos: np.ndarray, filters: np.ndarray,
                     gains: np.ndarray) -> None:
     """`ComHeightIdentifier.update` on its `state` in place: `inputs` the time [s],
-    Sigma_w's heading (cos, sin), the gyro rate (3) [rad/s] and moving (0/1); the calves'
+    Sigma_w's heading (cos, sin), the gyro rate (3) [rad/s], moving and swaying (0/1); the
+    calves'
     rotations `R_left`, `R_right`; `gains` as the identifier packs them.
     `NUMBA_DISABLE_JIT=1` runs it as Python."""
     t, cos_h, sin_h = inputs[0], inputs[1], inputs[2]
     gx, gy, gz, moving = inputs[3], inputs[4], inputs[5], inputs[6] != 0.0
+    swaying = inputs[7] != 0.0
     dt, rolling, g, body_mass, mass_tau = gains[0], gains[1], gains[2], gains[3], gains[4]
     warmup, residual_max, hold, min_ms = gains[5], gains[6], gains[7], gains[8]
     lam_fixed, lam_moving, rms_lam, prior, offset_max = (gains[9], gains[10], gains[11],
@@ -283,7 +292,7 @@ def com_height_step(inputs: np.ndarray, ankle_force_n: np.ndarray, R_left: np.nd
         learned = 0.0
     if abs(r - offset * B) > residual_max:
         state[9] = t + hold
-    elif t >= state[9] and pitch_ms > min_ms:
+    elif swaying and t >= state[9] and pitch_ms > min_ms:
         lam = lam_moving if moving else lam_fixed
         state[6] = lam * state[6] + B * B
         state[7] = lam * state[7] + B * r
