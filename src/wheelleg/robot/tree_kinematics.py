@@ -160,38 +160,36 @@ def composite_inertia(body: np.ndarray, frames: np.ndarray, excluded: np.ndarray
     the CoM (3) [m] and the rotational inertia about it (9, by rows, world axes)
     [kg m^2]: the sum of each body's R I R^T and its parallel-axis term."""
     n = body.shape[0]
+    # Each body counted, and its CoM in the world, once for both passes.
+    keep = np.empty(n, dtype=np.bool_)
+    p = np.empty((n, 3))
     m_total = cx = cy = cz = 0.0
     for i in range(n):
         m = body[i, 15]
         skip = m == 0.0
         for e in excluded:
             skip = skip or e == i
+        keep[i] = not skip
         if skip:
             continue
         lx, ly, lz = body[i, 16], body[i, 17], body[i, 18]
+        for a in range(3):
+            p[i, a] = (frames[i, 9 + a] + frames[i, 3 * a] * lx + frames[i, 3 * a + 1] * ly
+                       + frames[i, 3 * a + 2] * lz)
         m_total += m
-        cx += m * (frames[i, 9] + frames[i, 0] * lx + frames[i, 1] * ly + frames[i, 2] * lz)
-        cy += m * (frames[i, 10] + frames[i, 3] * lx + frames[i, 4] * ly + frames[i, 5] * lz)
-        cz += m * (frames[i, 11] + frames[i, 6] * lx + frames[i, 7] * ly + frames[i, 8] * lz)
+        cx += m * p[i, 0]
+        cy += m * p[i, 1]
+        cz += m * p[i, 2]
     cx, cy, cz = cx / m_total, cy / m_total, cz / m_total
     out[:] = 0.0
     out[0], out[1], out[2], out[3] = m_total, cx, cy, cz
     RI = np.empty((3, 3))
+    d = np.empty(3)
     for i in range(n):
-        m = body[i, 15]
-        skip = m == 0.0
-        for e in excluded:
-            skip = skip or e == i
-        if skip:
+        if not keep[i]:
             continue
-        lx, ly, lz = body[i, 16], body[i, 17], body[i, 18]
-        d = np.empty(3)
-        for a in range(3):
-            d[a] = (frames[i, 9 + a] + frames[i, 3 * a] * lx + frames[i, 3 * a + 1] * ly
-                    + frames[i, 3 * a + 2] * lz)
-        d[0] -= cx
-        d[1] -= cy
-        d[2] -= cz
+        m = body[i, 15]
+        d[0], d[1], d[2] = p[i, 0] - cx, p[i, 1] - cy, p[i, 2] - cz
         dd = d[0] * d[0] + d[1] * d[1] + d[2] * d[2]
         for a in range(3):  # R I
             for b in range(3):
