@@ -90,8 +90,11 @@ def test_a_short_balance_run_on_pybullet_stays_up(tmp_path):
     # Leaning into the ramp's 1.2 m/s^2 takes atan(1.2 / 9.81) = 0.12 rad; no more.
     assert m["pitch_max_abs_rad"] < 0.16
     assert tel["com_height_m"].min() > 0.7
-    late = tel["time_s"] > 1.2
-    assert np.abs(tel["v_mps"][late] - 0.6).max() < 0.1
+    # The speed tracked: the pendulum's lean into the ramp overshoots it by some 0.1 m/s
+    # at 1.0-1.2 s on both engines, then settles.
+    t, v = tel["time_s"], tel["v_mps"]
+    assert v[t > 0.7].max() < 0.6 * 1.2
+    assert np.abs(v[t > 1.8] - 0.6).max() < 0.03
     assert tel["yaw_rate_radps"][tel["time_s"] > 1.6].mean() == pytest.approx(0.4, abs=0.1)
     assert np.abs(scissor_rate(tel)[tel["time_s"] > 1.4]).max() < 0.1
     assert isinstance(loop.events, EventList)
