@@ -6,14 +6,11 @@ yaw rate known or not, standing still or driving."""
 
 from __future__ import annotations
 
-import os
-import subprocess
-import sys
 from math import cos, sqrt
 
 import numpy as np
-import pytest
 
+from as_python import already_python, run_as_python
 from wheelleg.control.attitude import AttitudeFilter
 from wheelleg.robot.params import GRAVITY_MPS2
 
@@ -150,9 +147,7 @@ def test_the_compiled_attitude_filter_matches_the_python_filter():
     check(6000)
 
 
-@pytest.mark.skipif(os.environ.get("NUMBA_DISABLE_JIT") == "1", reason="already as Python")
+@already_python
 def test_the_kernel_as_python_matches_the_python_filter():
     """The kernel's source itself, run as Python (`NUMBA_DISABLE_JIT=1`)."""
-    env = {**os.environ, "NUMBA_DISABLE_JIT": "1"}
-    subprocess.run([sys.executable, "-c", "import test_attitude_kernel as t; t.check(2400)"],
-                   env=env, check=True, cwd=os.path.dirname(__file__))
+    run_as_python("test_attitude_kernel", "check(2400)")

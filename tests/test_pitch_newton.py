@@ -5,14 +5,10 @@ the optimum over random postures."""
 
 from __future__ import annotations
 
-import os
-import subprocess
-import sys
-
 import numpy as np
-import pytest
 from scipy.linalg.lapack import dgesv, dpotrf
 
+from as_python import already_python, run_as_python
 from wheelleg.control.lqr import _FULL, _LYAP_C, _LYAP_T, _TRIU, DEFAULT_WEIGHTS, lqr
 from wheelleg.control.pitch_newton import pitch_newton
 from wheelleg.models.wheeled_inverted_pendulum import DecoupledLinearization, WipParams
@@ -73,9 +69,7 @@ def test_the_compiled_newton_step_matches_the_lapack_one():
     check(600)
 
 
-@pytest.mark.skipif(os.environ.get("NUMBA_DISABLE_JIT") == "1", reason="already as Python")
+@already_python
 def test_the_kernel_as_python_matches_the_lapack_one():
     """The kernel's source itself, run as Python (`NUMBA_DISABLE_JIT=1`)."""
-    env = {**os.environ, "NUMBA_DISABLE_JIT": "1"}
-    subprocess.run([sys.executable, "-c", "import test_pitch_newton as t; t.check(150)"],
-                   env=env, check=True, cwd=os.path.dirname(__file__))
+    run_as_python("test_pitch_newton", "check(150)")

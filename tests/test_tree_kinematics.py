@@ -9,14 +9,11 @@ Pinocchio's composite inertia, generalized gravity and Jacobians."""
 
 from __future__ import annotations
 
-import os
-import subprocess
-import sys
-
 import numpy as np
 import pinocchio as pin
 import pytest
 
+from as_python import already_python, run_as_python
 from wheelleg.robot.dynamics import Dynamics, Pendulum, least_norm
 from wheelleg.robot.joints import N_ACTUATED
 
@@ -162,13 +159,10 @@ def test_the_compiled_kinematics_match_pinocchio():
     check(400)
 
 
-@pytest.mark.skipif(os.environ.get("NUMBA_DISABLE_JIT") == "1", reason="already as Python")
+@already_python
 def test_the_kernel_as_python_matches_pinocchio():
     """The kernel's source itself, run as Python (`NUMBA_DISABLE_JIT=1`)."""
-    env = {**os.environ, "NUMBA_DISABLE_JIT": "1"}
-    code = "import test_tree_kinematics as t; t.check(20)"
-    subprocess.run([sys.executable, "-c", code], env=env, check=True,
-                   cwd=os.path.dirname(__file__))
+    run_as_python("test_tree_kinematics", "check(20)")
 
 
 def test_the_state_may_come_as_sequences():
