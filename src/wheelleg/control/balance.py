@@ -290,6 +290,7 @@ class BalanceController:
         self.h_ref = float(np.clip(h, self.config.h_min_m, self.config.h_max_m))
         self.h_target = self.h_ref
         self._h_asked: float | None = None
+        self._handed = self._handed_height is not None
         if self._handed_height is not None:
             self.h_target = self._handed_height
             self._handed_height = None
@@ -402,7 +403,8 @@ class BalanceController:
                 self.estimator.attitude.rate, moving, self._sway_amplitude > 0.0),
             c.height_rate_mps * dt)
         still = v_cmd == 0.0 and yaw_cmd == 0.0
-        asked = self._h_asked is not None  # an operator's height is one to hold truly
+        # An operator's height, or the one a stand-up handed over, is one to hold truly.
+        asked = self._h_asked is not None or self._handed
         # Not on an attitude still settling: the estimator's calibration comes first.
         learn = (self.sway and asked and still and self.estimator.calibrated
                  and self.com_height.learned_s < c.identify_s)
