@@ -291,7 +291,7 @@ class BalanceController:
         self.h_target = self.h_ref
         self._h_asked: float | None = None
         self._handed = self._handed_height is not None
-        if self._handed_height is not None:
+        if self._handed:
             self.h_target = self._handed_height
             self._handed_height = None
             self._keep_asked = True
@@ -301,7 +301,7 @@ class BalanceController:
         self._schedule()
         self._support()
         self._error = np.zeros(6)
-        self._scissor_mean = x[IDX["scissor_rad"]] * self.half_track / self.R
+        self._scissor_mean = x[_SCISSOR] * self.half_track / self.R
         q, dq = np.zeros(len(self.kp)), np.zeros(len(self.kp))
         self.stances.write(self.h_ref, 0.0, q, dq)
         self._joint_offset = observation.q[self._body] - q[self._body]

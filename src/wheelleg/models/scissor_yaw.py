@@ -31,6 +31,7 @@ the yaw loop open, rings at 5.69 Hz, 0.30; PyBullet's at 7.26 Hz, 0.031
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 import pinocchio as pin
@@ -71,9 +72,15 @@ class ScissorYaw:
         rigidly at wheel-angle rate `rate` [rad/s] and acceleration `accel` [rad/s^2]
         (ddphi_c = dphi_c = 0): the first row gives u_d, the second the deflection that
         carries the torso's share through the legs."""
-        (m_t, m_c), (c_t, c_c), b = self.mass[:, 0], self.damping[:, 0], self.input
-        u = (m_t * accel + c_t * rate) / b[0]
-        return (b[1] * u - m_c * accel - c_c * rate) / self.stiffness[1, 1], u
+        m_t, m_c, c_t, c_c, b_t, b_c, k_c = self._turning_terms
+        u = (m_t * accel + c_t * rate) / b_t
+        return (b_c * u - m_c * accel - c_c * rate) / k_c, u
+
+    @cached_property
+    def _turning_terms(self) -> tuple[float, ...]:
+        """`turning`'s coefficients as floats, read once per model: it runs every cycle."""
+        return (*self.mass[:, 0].tolist(), *self.damping[:, 0].tolist(),
+                *self.input.tolist(), float(self.stiffness[1, 1]))
 
     def mode(self) -> tuple[float, float]:
         """The scissor mode's natural frequency [Hz] and damping ratio [-]."""
