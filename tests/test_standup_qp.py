@@ -1,11 +1,12 @@
 """The stand-up QP (30)-(31) on hand-made data: its solution against the closed form of
-the equality-constrained least squares, its bounds, and an infeasible problem reported
-rather than raised."""
+the equality-constrained least squares, its bounds, an infeasible problem reported
+rather than raised, and StandupQp against the QP as (30) states it."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
+import quadprog
 
 from wheelleg.control.standup_qp import QpBounds, QpWeights, StandupQp
 
@@ -106,3 +107,88 @@ def test_an_infeasible_problem_is_reported_not_raised():
 def test_weights_must_be_positive():
     with pytest.raises(ValueError, match="positive"):
         StandupQp(2, S, QpWeights((0.0, 1.0), (1.0, 1.0), (1.0, 1.0)), bounds(), DT)
+
+
+def full_qp(S, weights: QpWeights, b: QpBounds, dt: float, D, C, G, q, dq, qdd_ref):
+    """The QP as (30)-(31) state it, in X = [qd, qdd, tau] with the equalities handed to
+    quadprog first, built by plain numpy from the equations: the oracle. Returns (X, the
+    number of active inequalities) or the message of quadprog's ValueError."""
+    n = len(G)
+    w2 = weights.vector() ** 2
+    eye = np.eye(n)
+    E = np.block([[C, D, -S], [eye, -dt * eye, np.zeros((n, n))]])
+    cols, limits = list(E), list(np.concatenate((-G, dq)))
+    Tv, Tq = b.rate_horizon_s, b.position_horizon_s
+    for block, lo, hi, scale, offset in (
+            (1, b.rate_min, b.rate_max, Tv, dq),
+            (2, b.torque_min, b.torque_max, 1.0, np.zeros(n)),
+            (1, b.position_min, b.position_max, 0.5 * Tq * Tq, q + Tq * dq)):
+        for sign, bound in ((1.0, lo), (-1.0, hi)):
+            for i in np.flatnonzero(np.isfinite(bound)):
+                col = np.zeros(3 * n)
+                col[block * n + i] = sign * scale
+                cols.append(col)
+                limits.append(sign * (bound[i] - offset[i]))
+    x_ref = np.concatenate((np.zeros(n), qdd_ref, np.zeros(n)))
+    try:
+        x, *_, active = quadprog.solve_qp(np.diag(w2), w2 * x_ref, np.column_stack(cols),
+                                          np.array(limits), 2 * n)
+    except ValueError as exc:
+        return str(exc)
+    return x, int(np.sum(active > 2 * n))
+
+
+def random_problem(rng: np.random.Generator):
+    """A stand-up-like problem of (28) in three coordinates, the first unactuated: a
+    random mass matrix, Coriolis and gravity terms, state and reference, and bounds of
+    random widths (some infinite) that in a share of the draws bind or conflict."""
+    n = 3
+    B = rng.normal(0.0, 1.0, (n, n))
+    D = B @ B.T + 0.2 * np.eye(n)
+    C = rng.normal(0.0, 0.5, (n, n))
+    G = rng.normal(0.0, 30.0, n)
+    q, dq = rng.normal(0.0, 0.5, n), rng.normal(0.0, 1.0, n)
+    qdd_ref = rng.normal(0.0, 20.0, n)
+
+    def pair(centre, width):
+        lo, hi = centre - width, centre + width
+        off = rng.random(n) < 0.3
+        lo[off], hi[off] = -INF, INF
+        return lo, hi
+
+    rate = pair(rng.normal(0.0, 0.5, n), rng.uniform(0.5, 4.0, n))
+    torque = pair(np.zeros(n), rng.uniform(5.0, 80.0, n))
+    position = pair(q + rng.normal(0.0, 0.1, n), rng.uniform(0.1, 1.0, n))
+    b = QpBounds(*rate, *torque, *position, rate_horizon_s=rng.uniform(0.01, 0.2),
+                 position_horizon_s=rng.uniform(0.01, 0.3))
+    w = QpWeights(tuple(10.0 ** rng.uniform(-4, -1, n)), tuple(10.0 ** rng.uniform(-1, 1, n)),
+                  tuple(10.0 ** rng.uniform(-4, -1, n)))
+    return w, b, (D, C, G, q, dq, qdd_ref)
+
+
+def test_the_solution_is_the_qp_of_30_bit_for_bit():
+    """StandupQp's cycle (its constant rows laid out once, the state's entries written by
+    its kernel) hands quadprog the QP of (30) exactly: over random problems, free, with
+    bounds binding and infeasible, the same solution bit for bit (a last-digit change of
+    the torques changes a whole stand-up's metrics in their fourth digit), and an
+    infeasible problem reported with quadprog's own message (what the stand-up logs as
+    its last failure)."""
+    rng = np.random.default_rng(13)
+    S3 = np.diag([0.0, 1.0, 1.0])
+    free = active = infeasible = 0
+    for _ in range(600):
+        w, b, problem = random_problem(rng)
+        expected = full_qp(S3, w, b, DT, *problem)
+        r = StandupQp(3, S3, w, b, DT).solve(*problem)
+        if isinstance(expected, str):
+            infeasible += 1
+            assert not r.ok
+            assert r.message == f"quadprog: {expected}"
+            continue
+        x, n_active = expected
+        assert r.ok, r.message
+        np.testing.assert_array_equal(np.concatenate((r.rate, r.acceleration, r.torque)), x)
+        active += n_active > 0
+        free += n_active == 0
+    # Every kind of case drawn often enough to count.
+    assert min(free, active, infeasible) >= 60, (free, active, infeasible)

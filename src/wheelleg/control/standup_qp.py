@@ -29,6 +29,10 @@ ValueError when the constraints are inconsistent; that is reported, not raised.
 What changes each cycle (the dynamics rows, the right-hand sides, the linear term) is
 written, and the solution's equalities checked, by two numba kernels: as some twenty
 numpy calls on arrays of three to sixteen entries they cost twice quadprog's own solve.
+Most of quadprog's call is its Python entry, the same whatever the problem's size (it
+copies its inputs, allocates its outputs and workspace, and converts them through
+memoryviews): on the stand-up's problem the solver's own work (qpgen2) is some 20 % of
+the call.
 """
 
 from __future__ import annotations
@@ -97,10 +101,6 @@ class QpResult:
     """Why not, when not ok."""
 
 
-_RATE, _TORQUE, _POSITION = range(3)
-"""Kinds of inequality row."""
-
-
 class StandupQp:
     """(30)-(31) for a model of n coordinates, its bounds and a control period `dt_s` [s].
 
@@ -125,26 +125,24 @@ class StandupQp:
         self.G = np.diag(self.w2)
         self.dt = dt_s
         Tv, Tq = bounds.rate_horizon_s, bounds.position_horizon_s
-        cols, limits, signs, coords, kinds = [], [], [], [], []
+        cols, at, rows = [], [], []
         # Each bound: sign (offset + scale x_block) >= sign limit, its offset the state's
-        # part of where the accelerations take the rate (dq) or the joint (q + T_q dq).
-        for kind, block, lo, hi, scale in ((_RATE, 1, bounds.rate_min, bounds.rate_max, Tv),
-                                           (_TORQUE, 2, bounds.torque_min, bounds.torque_max,
-                                            1.0),
-                                           (_POSITION, 1, bounds.position_min,
-                                            bounds.position_max, 0.5 * Tq * Tq)):
+        # part of where the accelerations take the rate (dq) or the joint (q + T_q dq):
+        # offset = a_q q + a_dq dq.
+        for block, lo, hi, scale, a_q, a_dq in (
+                (1, bounds.rate_min, bounds.rate_max, Tv, 0.0, 1.0),
+                (2, bounds.torque_min, bounds.torque_max, 1.0, 0.0, 0.0),
+                (1, bounds.position_min, bounds.position_max, 0.5 * Tq * Tq, 1.0, Tq)):
             for sign, bound in ((1.0, lo), (-1.0, hi)):
                 for i in np.flatnonzero(np.isfinite(bound)):
                     col = np.zeros(3 * n)
                     col[block * n + i] = sign * scale
                     cols.append(col)
-                    limits.append(sign * bound[i])
-                    signs.append(sign)
-                    coords.append(i)
-                    kinds.append(kind)
+                    at.append(i)
+                    rows.append((sign * bound[i], sign, a_q, a_dq))
         # Equalities first, as columns of C (quadprog's C'x >= b): (28), then
-        # qd - dt qdd = qd_hat.
-        C = np.zeros((3 * n, 2 * n + len(cols)))
+        # qd - dt qdd = qd_hat. Column-major, the layout quadprog copies it to.
+        C = np.zeros((3 * n, 2 * n + len(cols)), order="F")
         C[2 * n:, :n] = -S.T
         C[:n, n:2 * n] = np.eye(n)
         C[n:2 * n, n:2 * n] = -dt_s * np.eye(n)
@@ -152,14 +150,10 @@ class StandupQp:
             C[:, 2 * n:] = np.column_stack(cols)
         self.C = C
         self.rhs = np.zeros(C.shape[1])
-        limit, sign, coord, kind = (np.array(v) for v in (limits, signs, coords, kinds))
-        self._limit = limit
-        # The rows whose offset is a rate (dq) and those whose offset is a position
-        # (q + T_q dq): their row numbers, coordinates and signs.
-        self._rate_rows = (np.flatnonzero(kind == _RATE), coord[kind == _RATE].astype(int),
-                           sign[kind == _RATE])
-        self._position_rows = (np.flatnonzero(kind == _POSITION),
-                               coord[kind == _POSITION].astype(int), sign[kind == _POSITION])
+        self._rows_at = np.array(at, dtype=np.int64)
+        """Each bound row's coordinate."""
+        self._rows = np.array(rows, dtype=float).reshape(len(rows), 4)
+        """Each bound row's sign limit, sign, a_q and a_dq."""
         self._a = np.zeros(3 * n)
 
     def solve(self, D: np.ndarray, C: np.ndarray, G: np.ndarray, q: np.ndarray,
@@ -167,11 +161,8 @@ class StandupQp:
         """X for the state `q` [rad], `dq` [rad/s], the model terms D, C (at `dq`), G of
         (28) and the reference accelerations `qdd_ref` [rad/s^2]."""
         n = self.n
-        rate_rows, rate_i, rate_sign = self._rate_rows
-        pos_rows, pos_i, pos_sign = self._position_rows
         _write_cycle(self.C, self.rhs, self._a, C, D, G, q, dq, qdd_ref, self.w2,
-                     self._limit, rate_rows, rate_i, rate_sign, pos_rows, pos_i, pos_sign,
-                     self.bounds.position_horizon_s)
+                     self._rows_at, self._rows)
         try:
             x = quadprog.solve_qp(self.G, self._a, self.C, self.rhs, 2 * n)[0]
         except ValueError as exc:
@@ -187,8 +178,7 @@ class StandupQp:
 
 
 @numba.njit(cache=True)
-def _write_cycle(M, rhs, a, C, D, G, q, dq, qdd_ref, w2, limit, rate_rows, rate_i,
-                 rate_sign, pos_rows, pos_i, pos_sign, position_horizon_s):
+def _write_cycle(M, rhs, a, C, D, G, q, dq, qdd_ref, w2, rows_at, rows):
     """The cycle's part of quadprog's problem, in place: the dynamics (28) rows of the
     constraint matrix M (its columns C' and D' over qd and qdd), the equalities'
     right-hand sides -G and qd_hat, each bound's limit less the state's offset (dq for
@@ -201,13 +191,9 @@ def _write_cycle(M, rhs, a, C, D, G, q, dq, qdd_ref, w2, limit, rate_rows, rate_
         rhs[r] = -G[r]
         rhs[n + r] = dq[r]
         a[n + r] = w2[n + r] * qdd_ref[r]
-    for k in range(limit.size):
-        rhs[2 * n + k] = limit[k]
-    for k in range(rate_rows.size):
-        rhs[2 * n + rate_rows[k]] -= rate_sign[k] * dq[rate_i[k]]
-    for k in range(pos_rows.size):
-        i = pos_i[k]
-        rhs[2 * n + pos_rows[k]] -= pos_sign[k] * (q[i] + position_horizon_s * dq[i])
+    for k in range(rows_at.size):
+        i = rows_at[k]
+        rhs[2 * n + k] = rows[k, 0] - rows[k, 1] * (rows[k, 2] * q[i] + rows[k, 3] * dq[i])
 
 
 @numba.njit(cache=True)
