@@ -4,9 +4,12 @@ inside the closed loop of `stand_recovery`.
     .venv/bin/python benchmarks/bench_standup.py [--rounds 3]
 
 Prints, over the rounds pooled: each stand-up QP solve [us] (`StandupQp.solve`: the
-cycle's matrices written and quadprog's call), quadprog's call alone [us], the stand-up
-mode's control cycle (the supervisor's `step`) [us], and the host's raw `mj_step` [us];
-the first three also in those raw steps, the yardstick of benchmarks/run_all.py.
+cycle's entries written, quadprog's call and the check of the solution's equalities),
+quadprog's call alone [us], the stand-up mode's control cycle (the supervisor's `step`)
+[us], quadprog's floor [us] (its call on a problem of one variable and one constraint,
+back to back: what any solve through its Python entry costs on this host), and the raw
+`mj_step` [us]; all but the last also in those raw steps, the yardstick of
+benchmarks/run_all.py.
 """
 
 from __future__ import annotations
@@ -59,9 +62,22 @@ def standup_round() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return solves, np.asarray(calls), loop.cycle_ns[standing_up] / 1e3
 
 
+def quadprog_floor(n: int) -> np.ndarray:
+    """`n` calls of quadprog on min x^2 / 2 subject to x >= 1, each timed [us]."""
+    G, a, C, b = np.eye(1), np.zeros(1), np.ones((1, 1)), np.ones(1)
+    out = np.empty(n)
+    clock = time.perf_counter_ns
+    for k in range(n):
+        t0 = clock()
+        quadprog.solve_qp(G, a, C, b)
+        out[k] = clock() - t0
+    return out / 1e3
+
+
 def measure(rounds: int) -> dict[str, dict[str, float]]:
-    """The four figures, each {n, p50, p99, max}, the rounds pooled."""
+    """The five figures, each {n, p50, p99, max}, the rounds pooled."""
     parts = [standup_round() for _ in range(rounds)]
+    floor = quadprog_floor(5000)
     raw = raw_block(prepare(load_scenario("crawl_rest")).robot, 5000) / 1e3
 
     def stats(x: np.ndarray) -> dict[str, float]:
@@ -71,6 +87,7 @@ def measure(rounds: int) -> dict[str, dict[str, float]]:
     return {"qp_solve_us": stats(np.concatenate([p[0] for p in parts])),
             "quadprog_call_us": stats(np.concatenate([p[1] for p in parts])),
             "standup_cycle_us": stats(np.concatenate([p[2] for p in parts])),
+            "quadprog_floor_us": stats(floor),
             "host_mj_step_us": stats(raw)}
 
 
