@@ -106,9 +106,11 @@ def main() -> None:
                 r[which]["standup"] = q = standup(getattr(args, which))
                 raw = q["host_mj_step_us"][0]
                 (s50, s99), (c50, c99) = q["qp_solve_us"], q["quadprog_call_us"]
+                floor = ("; its floor p50 {:.1f} p99 {:.1f} us".format(*q["quadprog_floor_us"])
+                         if "quadprog_floor_us" in q else "")
                 print(f"{k:4d} {which:6s} stand-up QP solve p50 {s50:.1f} p99 {s99:.1f} us "
                       f"({s50 / raw:.2f}, {s99 / raw:.2f} raw steps of {raw:.1f} us); "
-                      f"quadprog's call p50 {c50:.1f} p99 {c99:.1f} us", flush=True)
+                      f"quadprog's call p50 {c50:.1f} p99 {c99:.1f} us{floor}", flush=True)
         if args.standup:
             b, a = r["before"]["standup"], r["after"]["standup"]
             for j, p in enumerate(("p50", "p99")):
