@@ -17,6 +17,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from math import radians, sqrt
 
+import numba
 import numpy as np
 
 from wheelleg.control.types import Command
@@ -135,25 +136,41 @@ class Imu:
         self._gyro_std = 0.0 if ideal else noise_scale * white_noise_std(part.gyro_noise_density)
         self._accel_std = 0.0 if ideal else noise_scale * white_noise_std(
             part.accel_noise_density)
+        self._gyro_word = (part.gyro_lsb_radps, part.gyro_range_radps)
+        self._accel_word = (part.accel_lsb_mps2, part.accel_range_mps2)
+        """One count and the full scale of each output word."""
 
     def read(self, gyro_radps: np.ndarray, accel_mps2: np.ndarray
              ) -> tuple[np.ndarray, np.ndarray]:
         """The readings [rad/s], [m/s^2] of the true rate and specific force."""
         if self.ideal and not self.gyro_bias_radps.any():
             return gyro_radps.copy(), accel_mps2.copy()
-        p = self.part
         noise = self._rng.standard_normal(6)
-        gyro = gyro_radps + self.gyro_bias_radps + self._gyro_std * noise[:3]
-        accel = accel_mps2 + self.accel_offset_mps2 + self._accel_std * noise[3:]
         if self.ideal:
-            return gyro, accel
-        return (_quantize(gyro, p.gyro_lsb_radps, p.gyro_range_radps),
-                _quantize(accel, p.accel_lsb_mps2, p.accel_range_mps2))
+            return (gyro_radps + self.gyro_bias_radps + self._gyro_std * noise[:3],
+                    accel_mps2 + self.accel_offset_mps2 + self._accel_std * noise[3:])
+        out = np.empty(6)
+        words(gyro_radps, self.gyro_bias_radps, self._gyro_std, noise[:3], *self._gyro_word,
+              out[:3])
+        words(accel_mps2, self.accel_offset_mps2, self._accel_std, noise[3:],
+              *self._accel_word, out[3:])
+        return out[:3], out[3:]
 
 
-def _quantize(x: np.ndarray, lsb: float, full_scale: float) -> np.ndarray:
-    """The output word: rounded to counts, clipped to the range."""
-    return np.clip(np.round(x / lsb) * lsb, -full_scale, full_scale)
+@numba.njit(cache=True)
+def words(x: np.ndarray, bias: np.ndarray, std: float, noise: np.ndarray, lsb: float,
+          full_scale: float, out: np.ndarray) -> None:
+    """The output words of true readings `x` read with the device's `bias` and white
+    noise (`std` times the standard normal draws `noise`), into `out`: rounded to counts
+    of `lsb`, clipped to +- `full_scale` (NaN stays NaN). Element by element as numpy's
+    x + bias + std noise, round, clip did it, so the same bits (`NUMBA_DISABLE_JIT=1`
+    runs it as Python)."""
+    for i in range(x.shape[0]):
+        v = np.rint((x[i] + bias[i] + std * noise[i]) / lsb) * lsb
+        if not np.isnan(v):
+            v = v if v > -full_scale else -full_scale
+            v = v if v < full_scale else full_scale
+        out[i] = v
 
 
 class Encoders:
@@ -170,11 +187,26 @@ class Encoders:
         the last cycle (the speed is the true one until a first difference exists)."""
         if self.ideal:
             return q_rad.copy(), dq_radps.copy()
-        lsb = self.part.resolution_rad
-        q = np.round(q_rad / lsb) * lsb
-        dq = dq_radps.copy() if self._last is None else (q - self._last) / self._dt
+        first = self._last is None
+        q = np.empty(len(q_rad))
+        dq = dq_radps.copy() if first else np.empty(len(q_rad))
+        counts(q_rad, self.part.resolution_rad, q if first else self._last, self._dt, first,
+               q, dq)
         self._last = q
         return q, dq
+
+
+@numba.njit(cache=True)
+def counts(q_rad: np.ndarray, lsb: float, last: np.ndarray, dt_s: float, first: bool,
+           q: np.ndarray, dq: np.ndarray) -> None:
+    """Encoder positions `q` [rad], whole counts of `lsb` [rad] of the true `q_rad`, and
+    unless `first` their speeds `dq` [rad/s], the difference from the `last` counts over
+    `dt_s` [s]; element by element as numpy's round and difference did it, so the same
+    bits (`NUMBA_DISABLE_JIT=1` runs it as Python)."""
+    for i in range(q_rad.shape[0]):
+        q[i] = np.rint(q_rad[i] / lsb) * lsb
+        if not first:
+            dq[i] = (q[i] - last[i]) / dt_s
 
 
 class Delay:

@@ -1,0 +1,118 @@
+"""Whether a change left the runs' results exactly as they were: "the speed change
+changed nothing", checked bit for bit.
+
+    .venv/bin/python benchmarks/same_results.py BEFORE AFTER [--scenarios S ...]
+        [--out DIR]
+
+BEFORE and AFTER are checkout folders (e.g. `git worktree add /tmp/before REV`). Each
+scenario runs whole as `wheelleg run S --no-plots` on each checkout's own `src/`, one
+process after the other (a completed before-run under `--out` is reused: made once, it
+serves many after-runs). Then every entry of `metrics.json`
+but the timings (`TIMING`), every line of `events.jsonl` and every telemetry column
+(and its dtype) are compared exactly. Printed per scenario: the largest absolute
+difference over the telemetry (0 when identical) and what differs; the exit status is
+1 when anything does.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pyarrow.parquet as pq
+
+SCENARIOS = ("balance_drive", "kneel", "standup_height", "crawl_tunnel")
+"""One built-in per mode family: balancing, kneeling, standing up, crawling."""
+TIMING = ("wall_time_s", "realtime_factor", "control_cycle_us")
+"""Metrics of the host's speed, not of the run's behaviour."""
+
+
+def timing(key: str) -> bool:
+    """A metric that measures wall time (a timing of the host, in us or s of wall)."""
+    return key in TIMING or key.endswith("_us") or "_us_" in key
+
+
+def run(tree: Path, scenario: str, out: Path, reuse: bool) -> None:
+    """`wheelleg run scenario --no-plots --out out` on checkout `tree` (`reuse`: unless
+    a completed run is there)."""
+    metrics = out / "metrics.json"
+    if reuse and metrics.exists() and json.loads(metrics.read_text()).get("completed"):
+        return
+    env = {**os.environ, "PYTHONPATH": str(tree / "src")}
+    entry = "import sys; from wheelleg.cli import main; sys.exit(main())"
+    subprocess.run([sys.executable, "-c", entry, "run", scenario, "--no-plots", "--out",
+                    str(out)], cwd=tree, env=env, check=False, capture_output=True)
+
+
+def differences(before: Path, after: Path) -> tuple[float, list[str]]:
+    """The largest absolute telemetry difference and a line per thing that differs."""
+    out = []
+    mb, ma = (json.loads((d / "metrics.json").read_text()) for d in (before, after))
+    for key in sorted(set(mb) | set(ma)):
+        if not timing(key) and mb.get(key) != ma.get(key):
+            out.append(f"metrics.json {key}: {mb.get(key)!r} -> {ma.get(key)!r}")
+    eb, ea = ((d / "events.jsonl").read_text().splitlines() for d in (before, after))
+    if eb != ea:
+        k = next((i for i, (x, y) in enumerate(zip(eb, ea)) if x != y), min(len(eb), len(ea)))
+        out.append(f"events.jsonl: {len(eb)} -> {len(ea)} lines, first difference at "
+                   f"line {k + 1}")
+    tb, ta = (pq.read_table(d / "telemetry.parquet") for d in (before, after))
+    if tb.column_names != ta.column_names:
+        out.append(f"telemetry columns: {sorted(set(tb.column_names) ^ set(ta.column_names))}")
+    worst = 0.0
+    for name in tb.column_names:
+        if name not in ta.column_names:
+            continue
+        b, a = tb.column(name), ta.column(name)
+        if name == "mode":
+            if b.to_pylist() != a.to_pylist():
+                out.append("telemetry mode differs")
+            continue
+        b, a = b.to_numpy(), a.to_numpy()
+        if b.dtype != a.dtype or b.shape != a.shape:
+            out.append(f"telemetry {name}: {b.dtype}{b.shape} -> {a.dtype}{a.shape}")
+            continue
+        # NaN where NaN, the bits of every other value equal.
+        same_nan = np.array_equal(np.isnan(b), np.isnan(a))
+        d = np.abs(np.where(np.isnan(b), 0.0, b) - np.where(np.isnan(a), 0.0, a))
+        diff = float(d.max()) if len(d) else 0.0
+        if diff > 0.0 or not same_nan:
+            out.append(f"telemetry {name}: max abs difference {diff:.3g}"
+                       + ("" if same_nan else ", NaNs differ"))
+        worst = max(worst, diff)
+    return worst, out
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("before", type=Path)
+    ap.add_argument("after", type=Path)
+    ap.add_argument("--scenarios", nargs="+", default=list(SCENARIOS))
+    ap.add_argument("--out", type=Path, default=Path("runs/same_results"),
+                    help="run folders: OUT/before/S and OUT/after/S")
+    args = ap.parse_args()
+    failed = False
+    for name in args.scenarios:
+        dirs = [args.out / which / name for which in ("before", "after")]
+        for tree, d, reuse in zip((args.before, args.after), dirs, (True, False), strict=True):
+            run(tree.resolve(), name, d.resolve(), reuse)
+        if not all((d / "metrics.json").exists() for d in dirs):
+            print(f"{name}: a run left no metrics.json ({dirs})")
+            failed = True
+            continue
+        worst, diffs = differences(*dirs)
+        failed |= bool(diffs)
+        print(f"{name}: {'identical' if not diffs else 'DIFFERENT'} "
+              f"(telemetry max abs difference {worst:g})", flush=True)
+        for line in diffs:
+            print(f"  {line}")
+    sys.exit(1 if failed else 0)
+
+
+if __name__ == "__main__":
+    main()
