@@ -31,6 +31,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from math import asin, atan2, cos, pi, sin
 
+import numba
 import numpy as np
 
 from wheelleg.control.attitude import AttitudeConfig, AttitudeFilter
@@ -130,8 +131,6 @@ class Estimator:
         """The robot has stood still for `calibration_s` since the start: the gyro's
         vertical bias is learnt (the path followers wait for it)."""
         self._still_since: float | None = None
-        self._spin = (0.0, 0.0)
-        """The wheels' spins, low-passed over `still_time_s` [rad/s]."""
         self.still = False
         """The drive wheels stand still (`still_spin_radps`)."""
         self.balancing = False
@@ -144,19 +143,30 @@ class Estimator:
         self._t = 0.0
         self._ahead = 0.0
         m = dynamics.model
-        self._knees = [m.getJointId(f"{s}_knee") for s in params.sides]
-        self._rolls = [(INDEX[f"{s}_hip_roll"], SIDE_SIGN[s]) for s in params.sides]
+        self._knee_rotations = [dynamics.rotation(m.getJointId(f"{s}_knee"))
+                                for s in params.sides]
+        """The knees' world rotations in the dynamics' output (views, kept live)."""
+        self._rolls_index = np.array([INDEX[f"{s}_hip_roll"] for s in params.sides])
+        self._rolls_sign = np.array([SIDE_SIGN[s] for s in params.sides])
         self._wheels = list(WHEELS)
+        self._wheels_index = np.array(self._wheels)
         self._imu_offset = next(tuple(pos) for b in build_tree(params).bodies
                                 for name, pos in b.sites if name == IMU_SITE)
         """The IMU in the torso frame [m]."""
-        self._yaw = 0.0
-        """The torso's yaw, integrated from the start [rad]."""
         self._yaw_lever = params.geometry.wheel_distance / (2.0 * self.wheel_radius)
         """Wheel half-difference angle per radian of yaw, L_3 / (2 R_w) [-]."""
-        self._v_imu = (0.0, 0.0, 0.0)
-        self._a_imu = (0.0, 0.0, 0.0)
         self._wheel_yaw_rate: float | None = None
+        self._state = np.zeros(_STATE)
+        """The measurement's own state (`measure_step`): the torso's yaw integrated from
+        the start [rad], the wheels' low-passed spins [rad/s], the IMU's velocity [m/s]
+        and low-passed acceleration [m/s^2] in the map."""
+        self._a_imu = self._state[6:9]
+        self._tuning = np.array((self.dt, self._alpha, self._alpha_acc, self._yaw_lever,
+                                 self.wheel_radius, self._track, c.still_time_s,
+                                 c.still_spin_radps, c.swing_rad, c.swing_rate_radps,
+                                 *self._imu_offset))
+        """`measure_step`'s constants, in its order."""
+        self._scratch = np.zeros(_SCRATCH)
 
     # -- the cycle -------------------------------------------------------------------
 
@@ -208,126 +218,36 @@ class Estimator:
         self.predictor = BalancePredictor(self.params, self.dt, cycles, self._b_f)
 
     def _wheel_angles(self, obs: Observation) -> tuple[float, float]:
-        """Absolute wheel angles [rad]: the encoder plus the calf's pitch about the axle,
-        atan2 of the Sigma_w x and z components of the calf's z axis (after `dyn.update`)."""
-        dyn = self.dyn
-        cos_h, sin_h = dyn.heading
-        q = obs.q
-        out = []
-        for k, qi in enumerate(self._wheels):
-            zx, zy, zz = dyn.rotation(self._knees[k])[:, 2].tolist()
-            out.append(q[qi] + atan2(cos_h * zx + sin_h * zy, zz))
-        return out[0], out[1]
+        """Absolute wheel angles [rad] (after `dyn.update`): `wheel_angles`."""
+        (left, right), (c, s) = self._knee_rotations, self.dyn.heading
+        return wheel_angles(left, right, c, s, obs.q, self._wheels_index)
 
     def _measure(self, obs: Observation, first: bool) -> None:
         dyn, att = self.dyn, self.attitude
         dyn.update(att.quat, obs.q, self._gyro, self._dq)
-        px, _, pz = dyn.body_com().tolist()
-        vx, _, vz = dyn.body_com_velocity().tolist()
-        x = self.measured
-        x[0] = atan2(px, pz)
-        x[1] = (pz * vx - px * vz) / (px * px + pz * pz)
-        x[2], x[3], x[4], x[5] = px, pz, vx, vz
-        phi = self._wheel_angles(obs)
-        spin = dyn.wheel_spin
-        ux, uy, uz = att.up()
-        gx, gy, gz = self._gyro.tolist()
-        yaw_rate = ux * gx + uy * gy + uz * gz  # about the world vertical
-        x[6], x[7] = self.wheel_radius * 0.5 * (spin[0] + spin[1]), yaw_rate
-        # The pendulum's wheel angles (7): their mean from the wheels, their difference
-        # from the torso's yaw (the heading the operator steers). The wheels' own
-        # difference also holds the legs scissoring fore and aft on their joints'
-        # stiffness, the axle yawing against the torso (`models/scissor_yaw.py`), which
-        # the rigid model has not; the balance controller's yaw model has it, measured
-        # apart below.
-        if not first:
-            self._yaw += yaw_rate * self.dt
-        d, rate_d = self._yaw_lever * self._yaw, self._yaw_lever * yaw_rate
-        phi_s, spin_s = 0.5 * (phi[0] + phi[1]), 0.5 * (spin[0] + spin[1])
-        x[8], x[9], x[10], x[11] = phi_s - d, phi_s + d, spin_s - rate_d, spin_s + rate_d
-        # That scissor, measured where it is, in the legs' joints: the axle's heading
-        # against the torso's (no tyre slip), and its rate through the rates' low-pass.
-        c_h, s_h = dyn.heading
+        x, out = self.measured, self._scratch
         w, qx, qy, qz = att.q
-        torso = atan2(2.0 * (w * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
-        scissor = (atan2(s_h, c_h) - torso + pi) % (2 * pi) - pi
-        if not first:
-            step = (scissor - x[17] + pi) % (2 * pi) - pi
-            x[18] += self._alpha * (step / self.dt - x[18])
-        x[17] = scissor
-        a = self.dt / self.config.still_time_s
-        self._spin = lp = (self._spin[0] + a * (spin[0] - self._spin[0]),
-                           self._spin[1] + a * (spin[1] - self._spin[1]))
-        self.still = still = max(abs(lp[0]), abs(lp[1])) < self.config.still_spin_radps
+        left, right = self._knee_rotations
+        measure_step(dyn.kinematics, left, right, w, qx, qy, qz, self._gyro, obs.q, self._dq,
+                     obs.imu_accel_mps2, obs.imu_age_s == 0.0, first, self._wheels_index,
+                     self._rolls_index, self._rolls_sign, self._tuning, self._state, x, out)
+        phi0, phi1, spin0, spin1, yaw_rate, still, wheel_yaw_rate, dx, dy, a_fwd, imu_fwd = \
+            out.tolist()
+        self.still = still = still == 1.0
         self._still_since = (self._still_since if still and self._still_since is not None
                              else obs.time_s if still else None)
         if not self.calibrated and self._still_since is not None and \
                 obs.time_s - self._still_since >= self.config.calibration_s:
             self.calibrated = True
-        # The wheels' yaw rate, for the gyro's vertical bias: rolling along headings
-        # swung by the hip roll, they differ in speed by the yaw rate times the track
-        # times the cosine of the swing.
-        wheel_dir = self._wheel_dir(obs)
-        # Only with the legs straight below the hips (balancing, or crawling straight on):
-        # with the wheels steered by a hip roll, or swinging, they scrub round.
-        swing = sum(sign * obs.q[i] for i, sign in self._rolls) / len(self._rolls)
-        swing_rate = sum(sign * self._dq[i] for i, sign in self._rolls) / len(self._rolls)
-        c = self.config
-        straight = abs(swing) < c.swing_rad and abs(swing_rate) < c.swing_rate_radps
-        self._wheel_yaw_rate = (self.wheel_radius * (spin[1] - spin[0]) / self._track
-                                if still or straight else None)
-        heading = dyn.heading
-        r_imu = att.to_world(self._imu_offset)  # the IMU from the torso origin, world axes
+        self._wheel_yaw_rate = None if wheel_yaw_rate != wheel_yaw_rate else wheel_yaw_rate
         if first:
-            self.pose.v_mps = x[6]
+            self.pose.v_mps = float(x[6])
         else:
-            # For the slip watch: the IMU's acceleration along the heading (the specific
-            # force in the world; gravity is vertical) and its position ahead of the axle.
-            fx, fy, _ = att.to_world(tuple(obs.imu_accel_mps2.tolist()))
-            a_fwd = heading[0] * fx + heading[1] * fy if obs.imu_age_s == 0.0 else None
-            imu = dyn.to_wheel_frame(r_imu)
-            self.pose.update(self.dt, heading, phi, spin, wheel_dir, yaw_rate, a_fwd,
-                             float(imu[0]))
+            self.pose.update(self.dt, dyn.heading, (phi0, phi1), (spin0, spin1), (dx, dy),
+                             yaw_rate, None if a_fwd != a_fwd else a_fwd, imu_fwd)
         x[12], x[13], x[14] = self.pose.x_m, self.pose.y_m, self.pose.heading_rad
-        w, qx, qy, qz = att.q
-        x[15] = atan2(2.0 * (w * qx + qy * qz), 1.0 - 2.0 * (qx * qx + qy * qy))
-        x[16] = asin(min(max(2.0 * (w * qy - qz * qx), -1.0), 1.0))
-        self._imu_acceleration(heading, r_imu, first)
-
-    def _wheel_dir(self, obs: Observation) -> tuple[float, float]:
-        """Mean rolling direction of the drive wheels in Sigma_w: each leg swings about
-        its vertical hip-roll axis by `SIDE_SIGN * q_roll` (to the left for +), which
-        turns its wheel's heading right by as much (crawling; zero when upright)."""
-        dx = dy = 0.0
-        q = obs.q
-        for i, sign in self._rolls:
-            swing = sign * q[i]
-            dx += 0.5 * cos(swing)
-            dy -= 0.5 * sin(swing)
-        return dx, dy
-
-    def _imu_acceleration(self, heading: tuple[float, float],
-                          r_imu: tuple[float, float, float], first: bool) -> None:
-        """The IMU's acceleration in the map [m/s^2], low-passed: the derivative of its
-        velocity, the axle's rolling velocity plus the joint chain from the axle up
-        (`r_imu`: the IMU from the torso origin in world axes [m])."""
-        c, s = heading
-        v = self.pose.v_mps
-        # In the dynamics' frame (torso at the origin, world axes) the axle moves at
-        # `axle_velocity`; on the ground it rolls at v along Sigma_w's x.
-        ax, ay, az = self.dyn.axle_velocity
-        wx, wy, wz = self.attitude.to_world(tuple(self._gyro.tolist()))
-        rx, ry, rz = r_imu
-        vx = c * v - ax + (wy * rz - wz * ry)
-        vy = s * v - ay + (wz * rx - wx * rz)
-        vz = -az + (wx * ry - wy * rx)
-        if not first:
-            a, k = self._a_imu, self._alpha_acc / self.dt
-            px, py, pz = self._v_imu
-            self._a_imu = (a[0] + k * (vx - px - self.dt * a[0]),
-                           a[1] + k * (vy - py - self.dt * a[1]),
-                           a[2] + k * (vz - pz - self.dt * a[2]))
-        self._v_imu = (vx, vy, vz)
+        imu_step(dyn.kinematics, w, qx, qy, qz, self._gyro, self.pose.v_mps, first,
+                 self._tuning, self._state, x)
 
     def _predict(self) -> None:
         """The estimate for when this cycle's command acts, `_ahead` from the sampling."""
@@ -396,3 +316,153 @@ class Estimator:
         (`wheelleg.models.scissor_yaw.ScissorYaw.linearize`)."""
         if self.predictor is not None:
             self.predictor.yaw_model(A, B)
+
+
+_STATE = 9
+"""Entries of the measurement's state (`Estimator._state`)."""
+_SCRATCH = 11
+"""Entries of `measure_step`'s outputs for the pose estimator."""
+
+
+@numba.njit(cache=True)
+def wheel_angles(knee_left: np.ndarray, knee_right: np.ndarray, cos_h: float, sin_h: float,
+                 q: np.ndarray, wheels: np.ndarray) -> tuple[float, float]:
+    """Absolute wheel angles [rad]: the encoder plus the calf's pitch about the axle,
+    atan2 of the Sigma_w x and z components of the calf's z axis (the knees' world
+    rotations `knee_*`, Sigma_w's heading (cos_h, sin_h), the joint angles `q` [rad],
+    the wheels' entries in it `wheels`)."""
+    a = q[wheels[0]] + atan2(cos_h * knee_left[0, 2] + sin_h * knee_left[1, 2],
+                             knee_left[2, 2])
+    b = q[wheels[1]] + atan2(cos_h * knee_right[0, 2] + sin_h * knee_right[1, 2],
+                             knee_right[2, 2])
+    return a, b
+
+
+@numba.njit(cache=True)
+def measure_step(kin: np.ndarray, knee_left: np.ndarray, knee_right: np.ndarray, w: float,
+                 qx: float, qy: float, qz: float, gyro: np.ndarray, q: np.ndarray,
+                 dq: np.ndarray, accel: np.ndarray, imu_fresh: bool, first: bool,
+                 wheels: np.ndarray, rolls: np.ndarray, roll_signs: np.ndarray,
+                 tuning: np.ndarray, state: np.ndarray, x: np.ndarray, out: np.ndarray) -> None:
+    """`Estimator._measure`'s cycle up to the pose estimator, on the dynamics' output
+    `kin` (`Dynamics.kinematics`) and the knees' rotations, the attitude (w, qx, qy, qz),
+    the low-passed gyro [rad/s] and joint rates `dq` [rad/s], the joint angles `q`
+    [rad] and the accelerometer [m/s^2] (`imu_fresh`: not a dropout's held reading):
+    the estimate's entries 0-11, 17 and 18 into `x`, its state (`Estimator._state`)
+    updated, and into `out` what the pose estimator is handed: the wheels' absolute
+    angles [rad] and spins [rad/s], the yaw rate [rad/s], still (1.0 or 0.0), the
+    wheels' yaw rate [rad/s] (NaN: not usable), their mean rolling direction, the IMU's
+    forward acceleration [m/s^2] (NaN: none) and its forward position from the axle
+    [m]. `NUMBA_DISABLE_JIT=1` runs it as Python."""
+    dt, alpha, lever, radius, track = tuning[0], tuning[1], tuning[3], tuning[4], tuning[5]
+    px, pz, vx, vz = kin[0], kin[2], kin[3], kin[5]
+    ox, oy, c_h, s_h, spin0, spin1 = kin[6], kin[7], kin[9], kin[10], kin[14], kin[15]
+    x[0] = atan2(px, pz)
+    x[1] = (pz * vx - px * vz) / (px * px + pz * pz)
+    x[2], x[3], x[4], x[5] = px, pz, vx, vz
+    phi0, phi1 = wheel_angles(knee_left, knee_right, c_h, s_h, q, wheels)
+    ux, uy, uz = 2.0 * (qx * qz - w * qy), 2.0 * (qy * qz + w * qx), 1.0 - 2.0 * (qx * qx + qy * qy)
+    yaw_rate = ux * gyro[0] + uy * gyro[1] + uz * gyro[2]  # about the world vertical
+    x[6], x[7] = radius * 0.5 * (spin0 + spin1), yaw_rate
+    # The pendulum's wheel angles (7): their mean from the wheels, their difference
+    # from the torso's yaw (the heading the operator steers). The wheels' own
+    # difference also holds the legs scissoring fore and aft on their joints'
+    # stiffness, the axle yawing against the torso (`models/scissor_yaw.py`), which
+    # the rigid model has not; the balance controller's yaw model has it, measured
+    # apart below.
+    if not first:
+        state[0] += yaw_rate * dt
+    d, rate_d = lever * state[0], lever * yaw_rate
+    phi_s, spin_s = 0.5 * (phi0 + phi1), 0.5 * (spin0 + spin1)
+    x[8], x[9], x[10], x[11] = phi_s - d, phi_s + d, spin_s - rate_d, spin_s + rate_d
+    # That scissor, measured where it is, in the legs' joints: the axle's heading
+    # against the torso's (no tyre slip), and its rate through the rates' low-pass.
+    torso = atan2(2.0 * (w * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
+    scissor = (atan2(s_h, c_h) - torso + pi) % (2 * pi) - pi
+    if not first:
+        step = (scissor - x[17] + pi) % (2 * pi) - pi
+        x[18] += alpha * (step / dt - x[18])
+    x[17] = scissor
+    a = dt / tuning[6]
+    lp0 = state[1] + a * (spin0 - state[1])
+    lp1 = state[2] + a * (spin1 - state[2])
+    state[1], state[2] = lp0, lp1
+    a0, a1 = abs(lp0), abs(lp1)
+    still = (a1 if a1 > a0 else a0) < tuning[7]  # Python's max(a0, a1)
+    # The wheels' yaw rate, for the gyro's vertical bias: rolling along headings
+    # swung by the hip roll, they differ in speed by the yaw rate times the track
+    # times the cosine of the swing. Mean rolling direction of the drive wheels in
+    # Sigma_w: each leg swings about its vertical hip-roll axis by `SIDE_SIGN * q_roll`
+    # (to the left for +), which turns its wheel's heading right by as much (crawling;
+    # zero when upright).
+    dx = dy = 0.0
+    for k in range(rolls.shape[0]):
+        swing = roll_signs[k] * q[rolls[k]]
+        dx += 0.5 * cos(swing)
+        dy -= 0.5 * sin(swing)
+    # Only with the legs straight below the hips (balancing, or crawling straight on):
+    # with the wheels steered by a hip roll, or swinging, they scrub round.
+    swing = swing_rate = 0.0
+    for k in range(rolls.shape[0]):
+        swing += roll_signs[k] * q[rolls[k]]
+        swing_rate += roll_signs[k] * dq[rolls[k]]
+    swing, swing_rate = swing / rolls.shape[0], swing_rate / rolls.shape[0]
+    straight = abs(swing) < tuning[8] and abs(swing_rate) < tuning[9]
+    wheel_yaw_rate = radius * (spin1 - spin0) / track if still or straight else np.nan
+    # The IMU from the torso origin, world axes (R times its place in the torso).
+    r0, r1, _ = _to_world(w, qx, qy, qz, tuning[10], tuning[11], tuning[12])
+    a_fwd = np.nan
+    imu_fwd = 0.0
+    if not first:
+        # For the slip watch: the IMU's acceleration along the heading (the specific
+        # force in the world; gravity is vertical) and its position ahead of the axle.
+        fx, fy, _ = _to_world(w, qx, qy, qz, accel[0], accel[1], accel[2])
+        if imu_fresh:
+            a_fwd = c_h * fx + s_h * fy
+        ddx, ddy = r0 - ox, r1 - oy
+        imu_fwd = c_h * ddx + s_h * ddy
+    out[0], out[1], out[2], out[3], out[4] = phi0, phi1, spin0, spin1, yaw_rate
+    out[5], out[6], out[7], out[8] = 1.0 if still else 0.0, wheel_yaw_rate, dx, dy
+    out[9], out[10] = a_fwd, imu_fwd
+
+
+@numba.njit(cache=True)
+def imu_step(kin: np.ndarray, w: float, qx: float, qy: float, qz: float, gyro: np.ndarray,
+             v_mps: float, first: bool, tuning: np.ndarray, state: np.ndarray,
+             x: np.ndarray) -> None:
+    """`Estimator._measure`'s cycle after the pose estimator: the torso's roll and pitch
+    (ZYX) into `x`, and the IMU's acceleration in the map [m/s^2], low-passed, into the
+    state: the derivative of its velocity, the axle's rolling velocity (`v_mps` [m/s]
+    along Sigma_w's x) plus the joint chain from the axle up. `NUMBA_DISABLE_JIT=1` runs
+    it as Python."""
+    x[15] = atan2(2.0 * (w * qx + qy * qz), 1.0 - 2.0 * (qx * qx + qy * qy))
+    p = 2.0 * (w * qy - qz * qx)
+    p = -1.0 if p < -1.0 else p  # Python's max(p, -1.0), then min(., 1.0)
+    x[16] = asin(1.0 if p > 1.0 else p)
+    c, s = kin[9], kin[10]
+    # In the dynamics' frame (torso at the origin, world axes) the axle moves at
+    # `axle_velocity`; on the ground it rolls at v along Sigma_w's x.
+    ax, ay, az = kin[11], kin[12], kin[13]
+    wx, wy, wz = _to_world(w, qx, qy, qz, gyro[0], gyro[1], gyro[2])
+    rx, ry, rz = _to_world(w, qx, qy, qz, tuning[10], tuning[11], tuning[12])
+    vx = c * v_mps - ax + (wy * rz - wz * ry)
+    vy = s * v_mps - ay + (wz * rx - wx * rz)
+    vz = -az + (wx * ry - wy * rx)
+    if not first:
+        dt = tuning[0]
+        k = tuning[2] / dt
+        a0, a1, a2 = state[6], state[7], state[8]
+        state[6] = a0 + k * (vx - state[3] - dt * a0)
+        state[7] = a1 + k * (vy - state[4] - dt * a1)
+        state[8] = a2 + k * (vz - state[5] - dt * a2)
+    state[3], state[4], state[5] = vx, vy, vz
+
+
+@numba.njit(cache=True)
+def _to_world(w: float, x: float, y: float, z: float, vx: float, vy: float,
+              vz: float) -> tuple[float, float, float]:
+    """A torso-frame vector in the world, R v (`AttitudeFilter.to_world`)."""
+    a, b, c = 1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)
+    d, e, f = 2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)
+    g, h, i = 2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)
+    return (a * vx + b * vy + c * vz, d * vx + e * vy + f * vz, g * vx + h * vy + i * vz)

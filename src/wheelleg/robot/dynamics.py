@@ -231,6 +231,16 @@ class Dynamics:
         self.wheel_spin = (wL, wR)
         self._jacobians = self._synced = False
 
+    @property
+    def kinematics(self) -> np.ndarray:
+        """The kinematics kernel's output for the state set, (19,), not to be written
+        into: the body CoM in Sigma_w [m] and its velocity [m/s], the axle midpoint
+        [m], cos and sin of the heading, the axle's velocity [m/s] and the wheels' spins
+        [rad/s] (`body_com`, `body_com_velocity`, `heading`, `axle_velocity`,
+        `wheel_spin` as one array, for compiled callers), then the masses [kg]
+        (`tree_kinematics.wheel_frame_state`)."""
+        return self._out
+
     def _joint_jacobians(self) -> None:
         if not self._jacobians:
             pin.computeJointJacobians(self.model, self._data, self.q)
