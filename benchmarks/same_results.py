@@ -58,7 +58,8 @@ def differences(before: Path, after: Path) -> tuple[float, list[str]]:
             out.append(f"metrics.json {key}: {mb.get(key)!r} -> {ma.get(key)!r}")
     eb, ea = ((d / "events.jsonl").read_text().splitlines() for d in (before, after))
     if eb != ea:
-        k = next((i for i, (x, y) in enumerate(zip(eb, ea)) if x != y), min(len(eb), len(ea)))
+        k = next((i for i, (x, y) in enumerate(zip(eb, ea, strict=False)) if x != y),
+                 min(len(eb), len(ea)))
         out.append(f"events.jsonl: {len(eb)} -> {len(ea)} lines, first difference at "
                    f"line {k + 1}")
     tb, ta = (pq.read_table(d / "telemetry.parquet") for d in (before, after))

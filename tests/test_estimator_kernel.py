@@ -1,9 +1,10 @@
-"""The compiled measurement of the estimator (`control.estimator.measure_step`,
-`imu_step`) against the Python measurement it replaced, kept here as the oracle: bit
-for bit the same estimate, prediction, pose, stillness, calibration and IMU
-acceleration over random readings -- standing still and driving, the legs swung by the
-hip rolls, IMU dropouts, the heading across +-pi, with and without latency -- so that a
-run's results did not change."""
+"""The compiled cycle of the estimator (`control.estimator`'s kernels: the rates'
+low-pass, the measurement, the prediction's arithmetic) against the Python cycle they
+replaced, kept here as the oracle: bit for bit the same estimate, prediction, pose,
+stillness, calibration and IMU acceleration over random readings -- standing still and
+driving, the legs swung by the hip rolls, IMU dropouts, the heading across +-pi, with
+and without latency, predicted by the pendulum or carried on -- so that a run's
+results did not change."""
 
 from __future__ import annotations
 
@@ -12,7 +13,7 @@ from math import asin, atan2, cos, pi, sin
 import numpy as np
 
 from as_python import already_python, run_as_python
-from wheelleg.control.estimator import Estimator, EstimatorConfig
+from wheelleg.control.estimator import _CARRIED, _PENDULUM, Estimator, EstimatorConfig
 from wheelleg.control.pose import Pose2D
 from wheelleg.control.types import Command, Observation
 from wheelleg.robot.dynamics import Dynamics
@@ -32,6 +33,50 @@ class ReferenceEstimator(Estimator):
         self._spin = (0.0, 0.0)
         self._v_imu = (0.0, 0.0, 0.0)
         self._a_imu = (0.0, 0.0, 0.0)
+
+    def update(self, obs):
+        if obs is self._last:
+            return self.x
+        first = self._last is None
+        self._last = obs
+        att = self.attitude
+        if first:
+            self._start(obs)
+        else:
+            dt = obs.time_s - self._t
+            if obs.imu_age_s == 0.0:
+                att.update(dt, obs.imu_gyro_radps, obs.imu_accel_mps2,
+                           self._a_imu, self._wheel_yaw_rate, self.still)
+            self._gyro += self._alpha * (np.array(att.rate) - self._gyro)
+            self._dq += self._alpha * (obs.dq - self._dq)
+        self._t = obs.time_s
+        self._ahead = obs.latency_s + self.config.command_latency_s
+        self._measure(obs, first)
+        self._predict()
+        return self.x
+
+    def _predict(self):
+        x, m, h = self.x, self.measured, self._ahead
+        x[:] = m
+        if h <= 0.0:
+            return
+        if self.balancing and self.predictor is not None:
+            x[_PENDULUM] = self.predictor.predict(m[_PENDULUM])
+            k = self._yaw_lever
+            z = self.predictor.predict_yaw(np.array((
+                0.5 * (m[9] - m[8]), k * m[17], 0.5 * (m[11] - m[10]), k * m[18])))
+            phi_s, rate_s = 0.5 * (x[8] + x[9]), 0.5 * (x[10] + x[11])
+            x[8], x[9], x[10], x[11] = phi_s - z[0], phi_s + z[0], rate_s - z[2], rate_s + z[2]
+            x[17], x[18] = z[1] / k, z[3] / k
+            x[6] = self.wheel_radius * 0.5 * (x[10] + x[11])
+            r = np.hypot(m[2], m[3])
+            x[2], x[3] = r * sin(x[0]), r * cos(x[0])
+            x[4] = m[4] + (x[1] - m[1]) * m[3]
+        else:
+            for i, j in _CARRIED:
+                x[i] = m[i] + m[j] * h
+        x[12], x[13] = self.pose.point((0.0, 0.0), h)
+        x[14] = m[14] + m[7] * h
 
     def _wheel_angles(self, obs):
         dyn = self.dyn
@@ -155,8 +200,8 @@ def check(cycles: int) -> None:
     dyn_a, dyn_b = Dynamics(DEFAULT), Dynamics(DEFAULT)
     seen = {"still": 0, "swung": 0, "dropout": 0, "wrapped": 0, "calibrated": 0,
             "no_wheel_yaw": 0}
-    for case, (latency, heading) in enumerate(((0.0, 0.3), (0.004, pi - 0.002),
-                                                (0.015, -pi + 0.001))):
+    for latency, heading, balancing in ((0.0, 0.3, False), (0.004, pi - 0.002, True),
+                                        (0.015, -pi + 0.001, True), (0.002, 1.0, False)):
         config = EstimatorConfig(command_latency_s=0.001 if latency else 0.0,
                                  calibration_s=0.05)
         est = Estimator(dyn_a, config, Pose2D(1.0, -2.0, heading), start_pitch_rad=0.1)
@@ -182,7 +227,7 @@ def check(cycles: int) -> None:
             est.update(obs)
             ref.update(obs)
             _same(est, ref)
-            if latency and k == 10:
+            if balancing and k == 10:
                 for e in (est, ref):
                     e.balancing = True
                     e.pendulum_model(0.55, 18.0, 1.2)

@@ -57,10 +57,10 @@ IDX = {name: i for i, name in enumerate(ESTIMATE_FIELDS)}
 _PENDULUM = [IDX[k] for k in ("theta_rad", "phi_left_rad", "phi_right_rad", "theta_dot_radps",
                               "phi_dot_left_radps", "phi_dot_right_radps")]
 """The estimate's entries of the pendulum state x of (7), in its order."""
-_CARRIED = [(IDX[a], IDX[b]) for a, b in (
+_CARRIED = np.array([(IDX[a], IDX[b]) for a, b in (
     ("theta_rad", "theta_dot_radps"), ("com_x_m", "com_vx_mps"), ("com_z_m", "com_vz_mps"),
     ("phi_left_rad", "phi_dot_left_radps"), ("phi_right_rad", "phi_dot_right_radps"),
-    ("scissor_rad", "scissor_rate_radps"))]
+    ("scissor_rad", "scissor_rate_radps"))])
 """(value, rate) pairs carried on at their rate over the delay when no model predicts."""
 
 
@@ -167,6 +167,8 @@ class Estimator:
                                  *self._imu_offset))
         """`measure_step`'s constants, in its order."""
         self._scratch = np.zeros(_SCRATCH)
+        self._yaw_z = np.zeros(4)
+        """The measured yaw state handed to the prediction (`yaw_state`)."""
 
     # -- the cycle -------------------------------------------------------------------
 
@@ -189,8 +191,8 @@ class Estimator:
             if obs.imu_age_s == 0.0:
                 att.update(dt, obs.imu_gyro_radps, obs.imu_accel_mps2,
                            self._a_imu, self._wheel_yaw_rate, self.still)
-            self._gyro += self._alpha * (np.array(att.rate) - self._gyro)
-            self._dq += self._alpha * (obs.dq - self._dq)
+            gx, gy, gz = att.rate
+            lowpass_rates(self._gyro, gx, gy, gz, self._dq, obs.dq, self._alpha)
         self._t = obs.time_s
         self._ahead = obs.latency_s + self.config.command_latency_s
         self._measure(obs, first)
@@ -259,19 +261,11 @@ class Estimator:
             x[_PENDULUM] = self.predictor.predict(m[_PENDULUM])
             # The yaw with the scissor, z = [phi_t, phi_c, dphi_t, dphi_c] (wheel-angle
             # units), by its own model when the controller has given one.
-            k = self._yaw_lever
-            z = self.predictor.predict_yaw(np.array((
-                0.5 * (m[9] - m[8]), k * m[17], 0.5 * (m[11] - m[10]), k * m[18])))
-            phi_s, rate_s = 0.5 * (x[8] + x[9]), 0.5 * (x[10] + x[11])
-            x[8], x[9], x[10], x[11] = phi_s - z[0], phi_s + z[0], rate_s - z[2], rate_s + z[2]
-            x[17], x[18] = z[1] / k, z[3] / k
-            x[6] = self.wheel_radius * 0.5 * (x[10] + x[11])
-            r = np.hypot(m[2], m[3])
-            x[2], x[3] = r * sin(x[0]), r * cos(x[0])
-            x[4] = m[4] + (x[1] - m[1]) * m[3]
+            z = self._yaw_z
+            yaw_state(m, self._yaw_lever, z)
+            predicted(x, m, self.predictor.predict_yaw(z), self._yaw_lever, self.wheel_radius)
         else:
-            for i, j in _CARRIED:
-                x[i] = m[i] + m[j] * h
+            carried(x, m, h, _CARRIED)
         x[12], x[13] = self.pose.point((0.0, 0.0), h)
         x[14] = m[14] + m[7] * h
 
@@ -322,6 +316,56 @@ _STATE = 9
 """Entries of the measurement's state (`Estimator._state`)."""
 _SCRATCH = 11
 """Entries of `measure_step`'s outputs for the pose estimator."""
+
+
+@numba.njit(cache=True)
+def lowpass_rates(gyro: np.ndarray, gx: float, gy: float, gz: float, dq: np.ndarray,
+                  dq_read: np.ndarray, alpha: float) -> None:
+    """One step of the rates' first-order low-pass, in place: `gyro` [rad/s] toward the
+    bias-corrected rate (gx, gy, gz), the joint rates `dq` toward `dq_read` [rad/s], by
+    the gain `alpha`. `NUMBA_DISABLE_JIT=1` runs it as Python."""
+    gyro[0] += alpha * (gx - gyro[0])
+    gyro[1] += alpha * (gy - gyro[1])
+    gyro[2] += alpha * (gz - gyro[2])
+    for i in range(dq.shape[0]):
+        dq[i] += alpha * (dq_read[i] - dq[i])
+
+
+@numba.njit(cache=True)
+def carried(x: np.ndarray, m: np.ndarray, ahead_s: float, pairs: np.ndarray) -> None:
+    """The estimate `x` carried on from the measured `m` over `ahead_s` [s] at the
+    measured rates: x[i] = m[i] + m[j] ahead_s for each (value, rate) pair (i, j) of
+    `pairs` (`_CARRIED`). `NUMBA_DISABLE_JIT=1` runs it as Python."""
+    for k in range(pairs.shape[0]):
+        i, j = pairs[k, 0], pairs[k, 1]
+        x[i] = m[i] + m[j] * ahead_s
+
+
+@numba.njit(cache=True)
+def yaw_state(m: np.ndarray, lever: float, z: np.ndarray) -> None:
+    """The measured yaw with the scissor, z = [phi_t, phi_c, dphi_t, dphi_c] (wheel-angle
+    units, `lever` = L_3 / (2 R_w)), of the estimate `m`, into `z`."""
+    z[0] = 0.5 * (m[9] - m[8])
+    z[1] = lever * m[17]
+    z[2] = 0.5 * (m[11] - m[10])
+    z[3] = lever * m[18]
+
+
+@numba.njit(cache=True)
+def predicted(x: np.ndarray, m: np.ndarray, z: np.ndarray, lever: float,
+              radius: float) -> None:
+    """The prediction's wheel, scissor and CoM entries of `x`, whose pendulum entries
+    are predicted already, from the predicted yaw `z` (`yaw_state`'s units) and the
+    measured `m`: the wheels' difference by the yaw, their mean speed, and the CoM on
+    the predicted tilt at the measured distance from the axle. `NUMBA_DISABLE_JIT=1`
+    runs it as Python."""
+    phi_s, rate_s = 0.5 * (x[8] + x[9]), 0.5 * (x[10] + x[11])
+    x[8], x[9], x[10], x[11] = phi_s - z[0], phi_s + z[0], rate_s - z[2], rate_s + z[2]
+    x[17], x[18] = z[1] / lever, z[3] / lever
+    x[6] = radius * 0.5 * (x[10] + x[11])
+    r = np.hypot(m[2], m[3])
+    x[2], x[3] = r * sin(x[0]), r * cos(x[0])
+    x[4] = m[4] + (x[1] - m[1]) * m[3]
 
 
 @numba.njit(cache=True)
