@@ -38,6 +38,7 @@ from bisect import bisect_right
 from dataclasses import dataclass
 from math import copysign, cos, pi, sin
 
+import numba
 import numpy as np
 
 from wheelleg.control.com_height import ComHeightConfig, ComHeightIdentifier
@@ -158,6 +159,10 @@ def _toward(value: float, target: float, max_step: float) -> float:
     return target if abs(step) <= max_step else value + copysign(max_step, step)
 
 
+_toward_compiled = numba.njit(cache=True)(_toward)
+"""`_toward` for the kernels."""
+
+
 class FlatReference:
     """A reference trajectory of the pitch block of (7) that the linear model can follow
     exactly, so the LQR only corrects disturbances instead of lagging behind a ramp.
@@ -195,32 +200,50 @@ class FlatReference:
         [rad], phase [rad], angular frequency [rad/s]) adds a sinusoidal tilt to it: a
         speed oscillation of the flat output whose lean has that amplitude."""
         dt, tau = self.dt, self.tau
-        self.v_limited = _toward(self.v_limited, v_cmd_mps, self.a_max * dt)
-        s1, s2, s3 = self.lags
-        k = dt / tau
-        s1, s2, s3 = s1 + k * (self.v_limited - s1), s2 + k * (s1 - s2), s3 + k * (s2 - s3)
-        self.lags = (s1, s2, s3)
-        e0, e1, e2 = self.v_limited - s1, s1 - s2, s2 - s3
-        ds = e2 / tau
-        dds = (e1 - e2) / tau**2
-        ddds = (e0 - 2 * e1 + e2) / tau**3
-        m12 = self.M_b * h_m * self.R
-        c = (m12 + self.m22) / self.R
-        mgh = self.M_b * GRAVITY_MPS2 * h_m
         amplitude, phase, w = sway
-        if amplitude:
-            # s += A sin(phase): the lean c ds / mgh then swings by `amplitude`.
-            A = amplitude * mgh / (c * w)
-            sn, cs = sin(phase), cos(phase)
-            s3 += A * sn
-            ds += A * w * cs
-            dds -= A * w * w * sn
-            ddds -= A * w**3 * cs
-        theta, dtheta, ddtheta = c * ds / mgh, c * dds / mgh, c * ddds / mgh
-        lever = I_theta_kgm2 + m12
-        dphi = (c * s3 - lever * dtheta) / (m12 + self.m22)
-        ddphi = (c * ds - lever * ddtheta) / (m12 + self.m22)
-        return theta, dtheta, dphi, m12 * ddtheta + self.m22 * ddphi
+        # The powers as Python takes them (C's pow), outside the kernel.
+        self.v_limited, s1, s2, s3, theta, dtheta, dphi, u_s = flat_step(
+            self.v_limited, *self.lags, v_cmd_mps, self.a_max * dt, dt, tau, tau**2, tau**3,
+            h_m, I_theta_kgm2, self.M_b, self.R, self.m22, amplitude, phase, w, w**3)
+        self.lags = (s1, s2, s3)
+        return theta, dtheta, dphi, u_s
+
+
+@numba.njit(cache=True)
+def flat_step(v_limited: float, s1: float, s2: float, s3: float, v_cmd_mps: float,
+              max_step: float, dt: float, tau: float, tau2: float, tau3: float, h_m: float,
+              I_theta_kgm2: float, M_b: float, R: float, m22: float, amplitude: float,
+              phase: float, w: float, w3: float
+              ) -> tuple[float, float, float, float, float, float, float, float]:
+    """`FlatReference.step`'s cycle: the rate-limited speed [m/s] (by `max_step` a cycle)
+    and its three lags (time constant `tau` [s], `tau2`, `tau3` its powers), the tilt
+    [rad], its rate [rad/s], the mean wheel rate [rad/s] and the total torque [N m] of the
+    reference; the sway (`amplitude` [rad], `phase` [rad], angular frequency `w`
+    [rad/s], `w3` its cube). `NUMBA_DISABLE_JIT=1` runs it as Python."""
+    v_limited = _toward_compiled(v_limited, v_cmd_mps, max_step)
+    k = dt / tau
+    s1, s2, s3 = s1 + k * (v_limited - s1), s2 + k * (s1 - s2), s3 + k * (s2 - s3)
+    e0, e1, e2 = v_limited - s1, s1 - s2, s2 - s3
+    ds = e2 / tau
+    dds = (e1 - e2) / tau2
+    ddds = (e0 - 2 * e1 + e2) / tau3
+    m12 = M_b * h_m * R
+    c = (m12 + m22) / R
+    mgh = M_b * GRAVITY_MPS2 * h_m
+    lags_s3 = s3
+    if amplitude:
+        # s += A sin(phase): the lean c ds / mgh then swings by `amplitude`.
+        A = amplitude * mgh / (c * w)
+        sn, cs = sin(phase), cos(phase)
+        s3 += A * sn
+        ds += A * w * cs
+        dds -= A * w * w * sn
+        ddds -= A * w3 * cs
+    theta, dtheta, ddtheta = c * ds / mgh, c * dds / mgh, c * ddds / mgh
+    lever = I_theta_kgm2 + m12
+    dphi = (c * s3 - lever * dtheta) / (m12 + m22)
+    ddphi = (c * ds - lever * ddtheta) / (m12 + m22)
+    return v_limited, s1, s2, lags_s3, theta, dtheta, dphi, m12 * ddtheta + m22 * ddphi
 
 
 class BalanceController:
@@ -424,27 +447,17 @@ class BalanceController:
         # Wheel-angle references advance at the reference rates; the error the LQR sees
         # is saturated by dragging the reference along.
         e = self._error
-        lim = c.wheel_error_max_rad
-        for k, (dphi_k, phi_i, rate_i) in enumerate(
-                ((dphi_s - turn, _PHI_L, _RATE_L), (dphi_s + turn, _PHI_R, _RATE_R))):
-            err = min(max(x[phi_i] - (self.phi_ref[k] + dphi_k * dt), -lim), lim)
-            self.phi_ref[k] = x[phi_i] - err
-            e[1 + k] = err
-            e[4 + k] = x[rate_i] - dphi_k
-        e[0] = x[_THETA] - theta_ref
-        e[3] = x[_THETA_DOT] - dtheta_ref
-        u = self.K @ e
-        # The scissor's share of u_d = M_R - M_L, on its error in wheel-angle units, and
-        # the reference's torque.
+        lqr_error(x, self.phi_ref, dphi_s - turn, dphi_s + turn, theta_ref, dtheta_ref, dt,
+                  c.wheel_error_max_rad, e)
+        u = self.K @ e  # numpy's product: BLAS sums in its own order
         k_c, k_dc = self.schedule.K_scissor
-        e_c = k * x[_SCISSOR] - c_ref
-        self._scissor_mean += self._scissor_gain * (e_c - self._scissor_mean)
-        u_c = 0.5 * (k_c * (e_c - self._scissor_mean) + k_dc * k * x[_SCISSOR_RATE] - u_d)
         cmd = self.command
-        cmd.tau_ff[:] = self._tau_body
-        # (15) about the reference trajectory, with its feed-forward torque.
-        cmd.tau_ff[_WHEEL_L] = 0.5 * u_s - u[0] + u_c
-        cmd.tau_ff[_WHEEL_R] = 0.5 * u_s - u[1] - u_c
+        # The scissor's error is taken with a lever of 1, not k: before the kernels, the
+        # error loop's index `k` (1 after it) shadowed the lever here, and the gains and
+        # results stand on that. Kept so that the results stay as they were.
+        self._scissor_mean = wheel_torques(x, u, 1.0, c_ref, k_c, k_dc, u_d, u_s,
+                                           self._scissor_gain, self._scissor_mean,
+                                           self._tau_body, cmd.tau_ff)
         # Body motion: the stance of the moving height reference, for the model's CoM
         # height that puts the true one there.
         h_prev = self.h_ref
@@ -466,3 +479,46 @@ class BalanceController:
         """The CoM tilt is past recovery."""
         return abs(self.estimator.x[IDX["theta_rad"]]) > self.config.fall_theta_rad
 
+
+
+@numba.njit(cache=True)
+def lqr_error(x: np.ndarray, phi_ref: np.ndarray, dphi_left: float, dphi_right: float,
+              theta_ref: float, dtheta_ref: float, dt: float, limit: float,
+              e: np.ndarray) -> None:
+    """The error x_hat - x_ref of (15) into `e` (the pendulum state's order), from the
+    estimate `x` (`ESTIMATE_FIELDS` order): the wheel-angle references `phi_ref` [rad]
+    advance at the wheels' reference rates `dphi_*` [rad/s] over `dt` [s], and the
+    error the LQR sees is saturated at `limit` [rad] by dragging the reference along (in
+    place); the tilt's and its rate's against `theta_ref` [rad], `dtheta_ref` [rad/s].
+    `NUMBA_DISABLE_JIT=1` runs it as Python."""
+    for k in range(2):
+        dphi_k, phi_i, rate_i = ((dphi_left, _PHI_L, _RATE_L) if k == 0
+                                 else (dphi_right, _PHI_R, _RATE_R))
+        err = x[phi_i] - (phi_ref[k] + dphi_k * dt)
+        err = -limit if err < -limit else err  # Python's max(err, -limit), then min
+        err = limit if err > limit else err
+        phi_ref[k] = x[phi_i] - err
+        e[1 + k] = err
+        e[4 + k] = x[rate_i] - dphi_k
+    e[0] = x[_THETA] - theta_ref
+    e[3] = x[_THETA_DOT] - dtheta_ref
+
+
+@numba.njit(cache=True)
+def wheel_torques(x: np.ndarray, u: np.ndarray, lever: float, c_ref: float, k_c: float,
+                  k_dc: float, u_d: float, u_s: float, gain: float, mean: float,
+                  tau_body: np.ndarray, tau_ff: np.ndarray) -> float:
+    """The drives' feed-forward torques [N m] into `tau_ff`: the body's static ones
+    `tau_body`, and on the wheels (15) about the reference trajectory, u = K e, with the
+    reference's torque `u_s` and the scissor's share of u_d = M_R - M_L on its error in
+    wheel-angle units (`lever` [-] per radian: the estimate's scissor against `c_ref`,
+    high-passed by the running `mean` with `gain`; gains `k_c`, `k_dc`; the yaw
+    model's `u_d` [N m]). Returns the new mean. `NUMBA_DISABLE_JIT=1` runs it as
+    Python."""
+    e_c = lever * x[_SCISSOR] - c_ref
+    mean += gain * (e_c - mean)
+    u_c = 0.5 * (k_c * (e_c - mean) + k_dc * lever * x[_SCISSOR_RATE] - u_d)
+    tau_ff[:] = tau_body
+    tau_ff[_WHEEL_L] = 0.5 * u_s - u[0] + u_c
+    tau_ff[_WHEEL_R] = 0.5 * u_s - u[1] - u_c
+    return mean
