@@ -1,18 +1,26 @@
 """The compiled arithmetic of the balance cycle (`control.balance`'s kernels: the flat
-reference's step, the LQR's error and the wheels' torques) against the Python it
-replaced, kept here as the oracle: bit for bit the same references, errors, saturated
-wheel-angle references, torques and scissor high-pass over random states -- speeds
-rate-limited and not, the sway on and off, wheel errors past the saturation both ways
--- so that a run's results did not change."""
+reference's step, the LQR's error, the wheels' torques and the stance table's
+interpolation) against the Python it replaced, kept here as the oracle: bit for bit
+the same references, errors, saturated wheel-angle references, torques, scissor
+high-pass and stances over random states -- speeds rate-limited and not, the sway on
+and off, wheel errors past the saturation both ways, heights on, between and beyond
+the table's -- so that a run's results did not change."""
 
 from __future__ import annotations
 
+from bisect import bisect_right
 from math import copysign, cos, sin
 
 import numpy as np
 
 from as_python import already_python, run_as_python
-from wheelleg.control.balance import BalanceConfig, FlatReference, lqr_error, wheel_torques
+from wheelleg.control.balance import (
+    BalanceConfig,
+    FlatReference,
+    lqr_error,
+    stance_write,
+    wheel_torques,
+)
 from wheelleg.control.estimator import ESTIMATE_FIELDS, IDX
 from wheelleg.robot.joints import N_ACTUATED, WHEELS
 from wheelleg.robot.params import DEFAULT, GRAVITY_MPS2
@@ -83,6 +91,14 @@ def reference_torques(x, phi_ref, e, K, dphi_s, turn, theta_ref, dtheta_ref, dt,
     return mean
 
 
+def reference_stance(h_list, step, q, dq, dq_dh, h_m, dh_mps, q_out, dq_out):
+    """`StanceTable.write` as it was."""
+    k = min(max(bisect_right(h_list, h_m) - 1, 0), len(h_list) - 2)
+    np.multiply(dq[k], (h_m - h_list[k]) / step, out=q_out)
+    q_out += q[k]
+    np.multiply(dq_dh[k], dh_mps, out=dq_out)
+
+
 def _bits(a) -> np.ndarray:
     return np.asarray(a, dtype=float).view(np.int64)
 
@@ -129,6 +145,20 @@ def check(cycles: int) -> None:
         saturated += bool(np.abs(e_a[1:3]).max() == lim)
     # The comparison covered the rate limit, the sway and the saturation.
     assert limited > cycles // 20 and swayed > cycles // 4 and saturated > cycles // 10
+    config = BalanceConfig()
+    h = np.arange(config.h_min_m, config.stance_max_m + 1e-9, config.h_step_m)
+    q = rng.normal(0.0, 1.0, (len(h), N_ACTUATED))
+    q.setflags(write=False)  # as the shared table is
+    dq, dq_dh = np.diff(q, axis=0), np.gradient(q, h, axis=0)
+    outs = [np.zeros(N_ACTUATED) for _ in range(4)]
+    for i in range(cycles):
+        # Anywhere in and around the table, on its heights exactly at times.
+        h_m = h[rng.integers(len(h))] if i % 5 == 0 else rng.uniform(0.3, 0.78)
+        dh = rng.normal(0.0, 0.06)
+        stance_write(h, config.h_step_m, q, dq, dq_dh, h_m, dh, outs[0], outs[1])
+        reference_stance(h.tolist(), config.h_step_m, q, dq, dq_dh, h_m, dh, outs[2], outs[3])
+        np.testing.assert_array_equal(_bits(outs[0]), _bits(outs[2]))
+        np.testing.assert_array_equal(_bits(outs[1]), _bits(outs[3]))
 
 
 def test_the_compiled_balance_arithmetic_matches_the_python_bit_for_bit():

@@ -34,7 +34,6 @@ on the model.
 
 from __future__ import annotations
 
-from bisect import bisect_right
 from dataclasses import dataclass
 from math import copysign, cos, pi, sin
 
@@ -141,17 +140,37 @@ class StanceTable:
             _STANCES[key] = q
         self.q = _STANCES[key]
         self.dq_dh = np.gradient(self.q, self.h, axis=0)
-        self._h_list = self.h.tolist()
         self._step = config.h_step_m
         self._dq = np.diff(self.q, axis=0)
 
     def write(self, h_m: float, dh_mps: float, q_out: np.ndarray, dq_out: np.ndarray) -> None:
         """Write the stance at `h_m` [m], moving at `dh_mps` [m/s], into position [rad] and
         velocity [rad/s] targets (in place: this runs every cycle)."""
-        k = min(max(bisect_right(self._h_list, h_m) - 1, 0), len(self._h_list) - 2)
-        np.multiply(self._dq[k], (h_m - self._h_list[k]) / self._step, out=q_out)
-        q_out += self.q[k]
-        np.multiply(self.dq_dh[k], dh_mps, out=dq_out)
+        stance_write(self.h, self._step, self.q, self._dq, self.dq_dh, h_m, dh_mps, q_out,
+                     dq_out)
+
+
+@numba.njit(cache=True)
+def stance_write(h: np.ndarray, h_step: float, q: np.ndarray, dq: np.ndarray,
+                 dq_dh: np.ndarray, h_m: float, dh_mps: float, q_out: np.ndarray,
+                 dq_out: np.ndarray) -> None:
+    """`StanceTable.write` on its table (heights `h` [m] `h_step` apart, stances `q`,
+    their differences `dq` and slopes `dq_dh`): the stance linearly interpolated at
+    `h_m` [m] into `q_out` [rad], its rate at `dh_mps` [m/s] into `dq_out` [rad/s].
+    `NUMBA_DISABLE_JIT=1` runs it as Python."""
+    # The last height not above h_m (bisect_right less one), within the table's ends.
+    lo, hi = 0, h.shape[0]
+    while lo < hi:
+        mid = (lo + hi) // 2
+        if h_m < h[mid]:
+            hi = mid
+        else:
+            lo = mid + 1
+    k = min(max(lo - 1, 0), h.shape[0] - 2)
+    frac = (h_m - h[k]) / h_step
+    for i in range(q_out.shape[0]):
+        q_out[i] = dq[k, i] * frac + q[k, i]
+        dq_out[i] = dq_dh[k, i] * dh_mps
 
 
 def _toward(value: float, target: float, max_step: float) -> float:
