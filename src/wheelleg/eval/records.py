@@ -11,6 +11,7 @@ ones (`eval/replay.py`), bit for bit: Parquet keeps every float64 exactly.
 
 from __future__ import annotations
 
+import numba
 import numpy as np
 
 from wheelleg.control.types import Command, Observation, OperatorCommand, Request
@@ -64,11 +65,10 @@ def _slices(fields) -> list[tuple[str, slice]]:
 
 
 _OBS = _slices(OBSERVATION_FIELDS)
-# `Records.capture` writes these slices out by hand (a loop over them costs twice as much).
+# `observation_row` writes these slices out by hand.
 assert [s for _, s in _OBS] == [slice(0, 1), slice(1, 4), slice(4, 7), slice(7, 21),
                                 slice(21, 35), slice(35, 41), slice(41, 47), slice(47, 48),
                                 slice(48, 49)]
-_CMD = _slices((f, ACTUATED) for f in COMMAND_FIELDS)
 _REQUEST_INDEX = {r: REQUESTS.index(r.value) for r in Request}
 
 
@@ -82,22 +82,13 @@ class Records:
 
     def capture(self, row: int, obs: Observation, op: OperatorCommand, cmd: Command) -> None:
         """Copy this cycle's observation, operator command and command into `row`."""
-        o = self.obs[row]
-        o[0] = obs.time_s
-        o[1:4] = obs.imu_gyro_radps
-        o[4:7] = obs.imu_accel_mps2
-        o[7:21] = obs.q
-        o[21:35] = obs.dq
-        o[35:41].reshape(2, 3)[:] = obs.ankle_force_n
-        o[41:47].reshape(2, 3)[:] = obs.ankle_torque_nm
-        o[47] = obs.imu_age_s
-        o[48] = obs.latency_s
+        observation_row(self.obs[row], obs.time_s, obs.imu_gyro_radps, obs.imu_accel_mps2,
+                        obs.q, obs.dq, obs.ankle_force_n, obs.ankle_torque_nm,
+                        obs.imu_age_s, obs.latency_s)
         self.op[row] = (op.v_mps, op.yaw_rate_radps, _nan(op.com_height_m),
                         _nan(op.torso_height_m), _nan(op.hip_roll_rad),
                         -1 if op.request is None else _REQUEST_INDEX[op.request])
-        c = self.cmd[row]
-        for f, s in _CMD:
-            c[s] = getattr(cmd, f)
+        command_row_into(self.cmd[row], cmd.tau_ff, cmd.q_ref, cmd.dq_ref, cmd.kp, cmd.kd)
 
     def columns(self, n: int) -> dict[str, np.ndarray]:
         """The named columns of the first `n` rows."""
@@ -105,6 +96,46 @@ class Records:
         out.update({name: self.op[:n, k].copy() for k, name in enumerate(OPERATOR_COLUMNS)})
         out.update({name: self.cmd[:n, k].copy() for k, name in enumerate(COMMAND_COLUMNS)})
         return out
+
+
+@numba.njit(cache=True)
+def observation_row(o: np.ndarray, time_s: float, gyro: np.ndarray, accel: np.ndarray,
+                    q: np.ndarray, dq: np.ndarray, force: np.ndarray, torque: np.ndarray,
+                    imu_age_s: float, latency_s: float) -> None:
+    """An observation's fields copied into its row `o` (`OBSERVATION_COLUMNS` order):
+    one call instead of nine slice copies."""
+    if q.shape[0] != 14 or dq.shape[0] != 14 or force.shape != (2, 3) or \
+            torque.shape != (2, 3) or gyro.shape[0] != 3 or accel.shape[0] != 3:
+        raise ValueError("Records.capture: an observation of another shape")
+    o[0] = time_s
+    for i in range(3):
+        o[1 + i] = gyro[i]
+        o[4 + i] = accel[i]
+    for i in range(14):
+        o[7 + i] = q[i]
+        o[21 + i] = dq[i]
+    for i in range(2):
+        for j in range(3):
+            o[35 + 3 * i + j] = force[i, j]
+            o[41 + 3 * i + j] = torque[i, j]
+    o[47] = imu_age_s
+    o[48] = latency_s
+
+
+@numba.njit(cache=True)
+def command_row_into(c: np.ndarray, tau_ff: np.ndarray, q_ref: np.ndarray,
+                     dq_ref: np.ndarray, kp: np.ndarray, kd: np.ndarray) -> None:
+    """A command's fields copied into its row `c` (`COMMAND_COLUMNS` order)."""
+    n = tau_ff.shape[0]
+    if 5 * n != c.shape[0] or q_ref.shape[0] != n or dq_ref.shape[0] != n or \
+            kp.shape[0] != n or kd.shape[0] != n:
+        raise ValueError("Records.capture: a command of another shape")
+    for i in range(n):
+        c[i] = tau_ff[i]
+        c[n + i] = q_ref[i]
+        c[2 * n + i] = dq_ref[i]
+        c[3 * n + i] = kp[i]
+        c[4 * n + i] = kd[i]
 
 
 def _nan(x: float | None) -> float:

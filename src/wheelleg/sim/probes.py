@@ -42,7 +42,7 @@ class TouchWatch:
     failed trial says what touched what, and where.
 
     It looks at MuJoCo's contact list only in steps whose contact sensors (evaluated
-    in C) count such a contact, so the loop pays one small `any` per step; then it
+    in C) count such a contact, so the loop pays one small count per step; then it
     classifies the whole list at once by geom lookup tables, since a fallen robot may
     lie on the floor for the rest of a run. The sensors see the contacts of the step
     before the list's: a touch that lasts a single step may be counted and not named.
@@ -68,7 +68,7 @@ class TouchWatch:
     def started(self, data: mujoco.MjData) -> list[tuple[str, str, list[float]]]:
         """The unwanted contacts that started since the last call: (robot geom, other
         geom, contact point [m] in the world)."""
-        if not data.sensordata[self.sensors].any():
+        if not np.count_nonzero(data.sensordata[self.sensors]):  # .any(), without its wrapper
             self._touching.clear()
             return []
         contacts = data.contact

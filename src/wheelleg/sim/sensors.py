@@ -240,14 +240,23 @@ class CommandBus:
     def __init__(self, cycles: int) -> None:
         self.cycles = cycles
         self._delay = Delay(cycles)
-        self._out = Command()
+        self._row: np.ndarray | None = None
+        """The command being sent, one row per field."""
+        self._out: dict[int, Command] = {}
+        """A command of views of each of the delay's entries, by the entry's id: the
+        entries stay the same arrays once the pipe is full."""
 
     def send(self, cmd: Command) -> Command:
         """Send `cmd`; return the command the drives act on now."""
         if self.cycles == 0:
             return cmd
-        row = self._delay.push(np.concatenate([getattr(cmd, f) for f in self._FIELDS]))
-        out = self._out
+        if self._row is None:
+            self._row = np.zeros((len(self._FIELDS), len(cmd.tau_ff)))
+        row = self._row
         for k, f in enumerate(self._FIELDS):
-            setattr(out, f, row[k * len(cmd.tau_ff):(k + 1) * len(cmd.tau_ff)])
+            row[k] = getattr(cmd, f)
+        entry = self._delay.push(row)
+        out = self._out.get(id(entry))
+        if out is None:
+            out = self._out[id(entry)] = Command(*entry)
         return out

@@ -213,7 +213,7 @@ class Simulation(Robot):
     def diverged(self) -> bool:
         """MuJoCo found the positions, velocities or accelerations numerically unsound
         (and reset the state): the run is over."""
-        return bool(self._unsound.any())
+        return bool(np.count_nonzero(self._unsound))
 
     def _apply_pushes(self) -> None:
         d = self.data
