@@ -59,16 +59,22 @@ class MujocoTruth(Truth):
         self._geom_xpos = np.zeros((n, m.ngeom, 3))
         self._geom_xmat = np.zeros((n, m.ngeom, 9))
         self._now_prev: tuple[float, ...] | None = None
+        d = sim.data
+        self._views = (d.sensordata, d.xpos, d.subtree_com[self.robot_body], d.geom_xpos,
+                       d.geom_xmat)
+        """The `MjData` arrays copied each cycle: views of its buffers, which stay where
+        they are for its life (taken once: each attribute read makes a new array)."""
 
     def capture(self, row: int) -> None:
-        d = self.sim.data
-        self._tau[row] = self.sim.tau
-        self._heat[row] = self.sim.drives.heat
-        self._sens[row] = d.sensordata
-        self._xpos[row] = d.xpos
-        self._com[row] = d.subtree_com[self.robot_body]
-        self._geom_xpos[row] = d.geom_xpos
-        self._geom_xmat[row] = d.geom_xmat
+        sim = self.sim
+        sens, xpos, com, geom_xpos, geom_xmat = self._views
+        self._tau[row] = sim.tau
+        self._heat[row] = sim.drives.heat
+        self._sens[row] = sens
+        self._xpos[row] = xpos
+        self._com[row] = com
+        self._geom_xpos[row] = geom_xpos
+        self._geom_xmat[row] = geom_xmat
 
     def now(self) -> dict[str, float]:
         # The pose part of `columns` for one cycle, in scalar arithmetic: numpy's per-call
