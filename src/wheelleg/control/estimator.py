@@ -313,7 +313,7 @@ class Estimator:
 
 
 _STATE = 9
-"""Entries of the measurement's state (`Estimator._state`)."""
+"""Entries of the measurement's state (`measure_step`'s `state`)."""
 _SCRATCH = 11
 """Entries of `measure_step`'s outputs for the pose estimator."""
 
@@ -388,16 +388,18 @@ def measure_step(kin: np.ndarray, knee_left: np.ndarray, knee_right: np.ndarray,
                  dq: np.ndarray, accel: np.ndarray, imu_fresh: bool, first: bool,
                  wheels: np.ndarray, rolls: np.ndarray, roll_signs: np.ndarray,
                  tuning: np.ndarray, state: np.ndarray, x: np.ndarray, out: np.ndarray) -> None:
-    """`Estimator._measure`'s cycle up to the pose estimator, on the dynamics' output
-    `kin` (`Dynamics.kinematics`) and the knees' rotations, the attitude (w, qx, qy, qz),
-    the low-passed gyro [rad/s] and joint rates `dq` [rad/s], the joint angles `q`
-    [rad] and the accelerometer [m/s^2] (`imu_fresh`: not a dropout's held reading):
-    the estimate's entries 0-11, 17 and 18 into `x`, its state (`Estimator._state`)
-    updated, and into `out` what the pose estimator is handed: the wheels' absolute
-    angles [rad] and spins [rad/s], the yaw rate [rad/s], still (1.0 or 0.0), the
-    wheels' yaw rate [rad/s] (NaN: not usable), their mean rolling direction, the IMU's
-    forward acceleration [m/s^2] (NaN: none) and its forward position from the axle
-    [m]. `NUMBA_DISABLE_JIT=1` runs it as Python."""
+    """The estimator's measurement up to the pose estimator, on the dynamics' output
+    `kin` (`wheelleg.robot.dynamics.Dynamics.kinematics`) and the knees' rotations, the
+    attitude (w, qx, qy, qz), the low-passed gyro [rad/s] and joint rates `dq` [rad/s],
+    the joint angles `q` [rad] and the accelerometer [m/s^2] (`imu_fresh`: not a
+    dropout's held reading): the estimate's entries 0-11, 17 and 18 into `x`, the
+    measurement's `state` (the torso's integrated yaw [rad], the wheels' low-passed
+    spins [rad/s], the IMU's velocity [m/s] and acceleration [m/s^2]) updated, and into
+    `out` what the pose estimator is handed: the wheels' absolute angles [rad] and
+    spins [rad/s], the yaw rate [rad/s], still (1.0 or 0.0), the wheels' yaw rate
+    [rad/s] (NaN: not usable), their mean rolling direction, the IMU's forward
+    acceleration [m/s^2] (NaN: none) and its forward position from the axle [m].
+    `NUMBA_DISABLE_JIT=1` runs it as Python."""
     dt, alpha, lever, radius, track = tuning[0], tuning[1], tuning[3], tuning[4], tuning[5]
     px, pz, vx, vz = kin[0], kin[2], kin[3], kin[5]
     ox, oy, c_h, s_h, spin0, spin1 = kin[6], kin[7], kin[9], kin[10], kin[14], kin[15]
@@ -474,7 +476,7 @@ def measure_step(kin: np.ndarray, knee_left: np.ndarray, knee_right: np.ndarray,
 def imu_step(kin: np.ndarray, w: float, qx: float, qy: float, qz: float, gyro: np.ndarray,
              v_mps: float, first: bool, tuning: np.ndarray, state: np.ndarray,
              x: np.ndarray) -> None:
-    """`Estimator._measure`'s cycle after the pose estimator: the torso's roll and pitch
+    """The estimator's measurement after the pose estimator: the torso's roll and pitch
     (ZYX) into `x`, and the IMU's acceleration in the map [m/s^2], low-passed, into the
     state: the derivative of its velocity, the axle's rolling velocity (`v_mps` [m/s]
     along Sigma_w's x) plus the joint chain from the axle up. `NUMBA_DISABLE_JIT=1` runs
@@ -505,7 +507,8 @@ def imu_step(kin: np.ndarray, w: float, qx: float, qy: float, qz: float, gyro: n
 @numba.njit(cache=True)
 def _to_world(w: float, x: float, y: float, z: float, vx: float, vy: float,
               vz: float) -> tuple[float, float, float]:
-    """A torso-frame vector in the world, R v (`AttitudeFilter.to_world`)."""
+    """A torso-frame vector in the world, R v
+    (`wheelleg.control.attitude.AttitudeFilter.to_world`)."""
     a, b, c = 1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)
     d, e, f = 2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)
     g, h, i = 2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)
