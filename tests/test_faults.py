@@ -369,18 +369,52 @@ def test_a_fall_pushed_back_over_the_axle_is_caught_and_kneeling_tries_again(
     assert len(tips) == 2 and tips[0] < retry["t_s"] < tips[1]
 
 
-def test_a_harder_push_during_the_kneeling_fall_ends_safe() -> None:
-    # From the lowered squat, so the fall starts at 0.45 s; 20 N s from the front at 0.7 s.
+def test_a_robot_whose_torso_com_lies_behind_the_model_is_caught_when_pushed_back(
+        tmp_path: Path) -> None:
+    """Trial 42 of the 200-trial `push_during_kneel` campaign at 82be20a, its draws
+    resolved: the torso CoM 7.9 mm behind the nominal one's, 14 ms of latency. Balanced,
+    the estimate puts the CoM 5 mm ahead of the axle it is over, and the scenario's push
+    sends the fall back over the axle at 0.64 of the fold. Read from the biased estimate
+    the capture point stayed ahead, and 0.64 was past the last stage given back to
+    balance: the braked robot tipped backward into the safe mode. Counted from where the
+    estimate put the CoM when the tip began, it heads back, and the second try lands."""
+    s = load_scenario("push_during_kneel")
+    robot = s.robot.model_copy(update={"perturbation": s.robot.perturbation.model_copy(update={
+        "mass_scale": 1.0034167418417639, "link_length_scale": 1.0014071303121044,
+        "com_offset_m": (-0.007863682836286079, 0.002894387066885282, 0.0014480239506431195),
+        "friction_scale": 0.904847565214509, "torque_limit_scale": 0.9132425181668165})})
+    sensors = s.sensors.model_copy(update={
+        "latency_ms": 14, "command_latency_ms": 2, "noise_scale": 1.388204084302329,
+        "gyro_bias_radps": (0.0002948104562432479, -0.0005980233319588427,
+                            0.0003773298605419174)})
+    s = s.model_copy(update={"seed": 4053713630, "robot": robot, "sensors": sensors})
+    result = run_scenario(s, tmp_path, plots=False)
+    assert result.metrics["success"], result.metrics["expectations"]
+    events = [json.loads(line) for line in (tmp_path / "events.jsonl").read_text()
+              .splitlines()]
+    retry = next(e for e in events if "balancing again" in e["message"])
+    assert retry["data"]["fold"] > 0.6  # past the old abort_fold_max
+    tip = next(e for e in events if e["data"].get("phase") == "tip")
+    assert tip["data"]["com_x_still_m"] > 0.003  # the estimate's bias over the axle
+
+
+def test_a_harder_push_late_in_the_kneeling_fall_ends_safe() -> None:
+    """From the lowered squat, so the fall starts at 0.45 s; 20 N s from the front at
+    0.85 s, 0.8 of the way into the fold, past the last stage given back to balance
+    (at 0.7 s the balance controller catches the robot and the second try lands). The
+    folded robot stops nearly upright, its pads high, and topples forward over them:
+    the kneel says it failed once its CoM is far below the kneeling posture's."""
     s = Scenario.model_validate({
         "description": "hard push while kneeling down", "duration_s": 3.0,
         "robot": {"initial": {"mode": "balance", "pose": "squat", "com_height_m": 0.36}},
         "operator": {"timeline": [{"t_s": 0.2, "request": "kneel"}]},
-        "disturbances": {"pushes": [{"t_s": 0.7, "force_n": [-200.0, 0.0, 0.0],
+        "disturbances": {"pushes": [{"t_s": 0.85, "force_n": [-200.0, 0.0, 0.0],
                                      "duration_s": 0.1, "point_m": [0.0, 0.0, 0.25]}]}})
-    _, supervisor, events, trace = closed_loop_trace(s, 2.0)
+    _, supervisor, events, trace = closed_loop_trace(s, 3.0)
     assert supervisor.mode is Mode.SAFE
     fault = next(e for e in events if e.kind == "fault")
     assert "kneel failed" in fault.message and fault.data == {"from": "kneel", "to": "safe"}
+    assert any("over the knees" in e.message for e in events)
     assert np.isfinite(trace["tau"]).all() and np.isfinite(trace["estimate"]).all()
 
 

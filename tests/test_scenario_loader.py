@@ -140,7 +140,7 @@ controllers:
     go_capture_m: 0.012
     stall_capture_m: 0.004
     abort_capture_m: 0.005
-    abort_fold_max: 0.6
+    abort_fold_max: 0.7
     wheel_kp_nmprad: 300
     wheel_kd_nmsprad: 6
     contact_clearance_m: 0.004

@@ -112,9 +112,12 @@ class KneelConfig:
     """A capture point this far behind the axle means a fall going back [m]: up to
     `abort_fold_max` of the fold, the balance controller takes the robot back and
     kneeling starts again."""
-    abort_fold_max: float = 0.6
+    abort_fold_max: float = 0.7
     """Farthest into the fold a fall is given back to balance [-]: beyond it the knees are
-    nearer the ground than the balanced stance."""
+    nearer the ground than the balanced stance. The scenario's push against the fall
+    reaches the fold at 0.6-0.65 of it, and on a robot whose torso CoM lies 8 mm
+    behind the nominal one it sends the fall back over the axle there (at 0.6 such a
+    robot tipped backward, braked, into the safe mode)."""
     wheel_kp_nmprad: float = 300.0
     """Position gain of the wheels against the calves [N m/rad]."""
     wheel_kd_nmsprad: float = 6.0
@@ -158,6 +161,11 @@ class KneelConfig:
     `push_during_kneel` campaign such falls landed up to 2.1 s after they began; at
     1.5 s the fault sent them to the safe mode, whose damping let them drop. A fall
     tipping backward is caught at once, by the tilt."""
+    overturned_com_fraction: float = field(default=0.5, metadata={"tunable": False})
+    """Landed, an estimated CoM height below this fraction of the kneeling posture's
+    (27) means the robot went over its knees onto its front [-]: on its pads the CoM
+    stays within a few centimetres of the posture's 0.24 m; face down the estimate puts
+    it at -0.24 m."""
     support_period: int = 5
     """Control cycles between two updates of the static feed-forward."""
     posture_tolerance_rad: float = 0.05
@@ -206,6 +214,8 @@ class KneelController:
         """Progress of the fold along the joint path [-], 0 to 1."""
         self._fall_tilt = 0.0
         """The CoM tilt when the fall began [rad]."""
+        self._com_x_still = 0.0
+        """The estimated CoM x over the axle when the tip began, balanced and still [m]."""
         self._clearance: float | None = None
         """The knee pads' estimated height in the last cycle [m]."""
         self._descent = 0.0
@@ -235,8 +245,17 @@ class KneelController:
         return self.phase != "kneeling"
 
     def falling(self) -> bool:
-        """The kneel has failed: tipping backward while falling, or no knee contact
-        `fall_timeout_s` after the fall began."""
+        """The kneel has failed: tipping backward while falling, no knee contact
+        `fall_timeout_s` after the fall began, or, landed, gone over the knees."""
+        if self.phase in ("land", "kneeling"):
+            z, z_kneel = float(self.estimator.x[IDX["com_z_m"]]), self.solution.com_m[1]
+            over = z < self.config.overturned_com_fraction * z_kneel
+            if over:
+                t = self._t_phase + self._elapsed
+                self.events.emit(Event(t, "info", f"kneel: over the knees, CoM at z {z:.2f} m "
+                                       f"(kneeling {z_kneel:.2f} m)",
+                                       {"phase": self.phase, "com_z_m": z}))
+            return over
         if self.phase not in ("tip", "fall"):
             return False
         backward = self.estimator.x[IDX["theta_rad"]] < -self.balance.config.fall_theta_rad
@@ -310,7 +329,8 @@ class KneelController:
             self.balance.sway = False
             self._retry = True
             self._enter(t, "lower", "the fall heads back over the axle: balancing again "
-                        "before another try", capture_m=self.capture_point(x))
+                        "before another try", capture_m=self.capture_point(x),
+                        fold=self._fold)
             return self._lower(observation, x)
         if self.phase in ("fall", "land"):
             self._fall(cmd, x)
@@ -338,9 +358,14 @@ class KneelController:
 
     def capture_point(self, x: np.ndarray) -> float:
         """Where the falling CoM is headed, ahead of the axle [m]: the capture point
-        x + v_x sqrt(z / g) of the pendulum, from the estimate `x`."""
+        x + v_x sqrt(z / g) of the pendulum, from the estimate `x`, x counted from where
+        the estimate put the CoM when the tip began. Balanced and still, the true CoM is
+        over the axle; what the estimate read there is the nominal model's own error (a
+        torso CoM 1 cm forward reads 6 mm behind the axle), which would otherwise shift
+        the stall and the abort below by as much as their thresholds."""
         z = max(float(x[IDX["com_z_m"]]), 0.05)
-        return float(x[IDX["com_x_m"]]) + float(x[IDX["com_vx_mps"]]) * sqrt(z / GRAVITY_MPS2)
+        return (float(x[IDX["com_x_m"]]) - self._com_x_still
+                + float(x[IDX["com_vx_mps"]]) * sqrt(z / GRAVITY_MPS2))
 
     def _fall(self, cmd: Command, x: np.ndarray) -> None:
         """The fold along the joint path, timed by the fall, and the legs' impedance for
@@ -384,8 +409,9 @@ class KneelController:
         if lowered and waited and abs(x[IDX["v_mps"]]) < speed \
                 and abs(x[IDX["theta_dot_radps"]]) < rate:
             self._hold(observation, cmd.q_ref)
+            self._com_x_still = float(x[IDX["com_x_m"]])
             self._enter(observation.time_s, "tip", f"turning the wheels back by "
-                        f"{c.tip_angle_rad:.2f} rad")
+                        f"{c.tip_angle_rad:.2f} rad", com_x_still_m=self._com_x_still)
         return cmd
 
     def _hold(self, observation: Observation, q: np.ndarray) -> None:
