@@ -246,8 +246,9 @@ class KneelController:
 
     def falling(self) -> bool:
         """The kneel has failed: tipping backward while falling, no knee contact
-        `fall_timeout_s` after the fall began, or, landed, gone over the knees."""
-        if self.phase in ("land", "kneeling"):
+        `fall_timeout_s` after the fall began, or, landed from the fall, gone over the
+        knees (a posture reached by a motion, or the start's, is not judged so)."""
+        if self.phase in ("land", "kneeling") and self.impact_com_velocity_mps is not None:
             z, z_kneel = float(self.estimator.x[IDX["com_z_m"]]), self.solution.com_m[1]
             over = z < self.config.overturned_com_fraction * z_kneel
             if over:
