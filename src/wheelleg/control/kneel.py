@@ -247,7 +247,8 @@ class KneelController:
     def falling(self) -> bool:
         """The kneel has failed: tipping backward while falling, no knee contact
         `fall_timeout_s` after the fall began, or, landed from the fall, gone over the
-        knees (a posture reached by a motion, or the start's, is not judged so)."""
+        knees (a posture reached by a motion, or the start's, is not judged so), which
+        it says in an event."""
         if self.phase in ("land", "kneeling") and self.impact_com_velocity_mps is not None:
             z, z_kneel = float(self.estimator.x[IDX["com_z_m"]]), self.solution.com_m[1]
             over = z < self.config.overturned_com_fraction * z_kneel
@@ -362,8 +363,8 @@ class KneelController:
         x + v_x sqrt(z / g) of the pendulum, from the estimate `x`, x counted from where
         the estimate put the CoM when the tip began. Balanced and still, the true CoM is
         over the axle; what the estimate read there is the nominal model's own error (a
-        torso CoM 1 cm forward reads 6 mm behind the axle), which would otherwise shift
-        the stall and the abort below by as much as their thresholds."""
+        torso CoM 8.7 mm forward read 5.7 mm behind the axle), which would otherwise
+        shift the fold's stall and abort by as much as their 4-5 mm thresholds."""
         z = max(float(x[IDX["com_z_m"]]), 0.05)
         return (float(x[IDX["com_x_m"]]) - self._com_x_still
                 + float(x[IDX["com_vx_mps"]]) * sqrt(z / GRAVITY_MPS2))
