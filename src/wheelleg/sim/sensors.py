@@ -258,5 +258,5 @@ class CommandBus:
         entry = self._delay.push(row)
         out = self._out.get(id(entry))
         if out is None:
-            out = self._out[id(entry)] = Command(*entry)
+            out = self._out[id(entry)] = Command(**dict(zip(self._FIELDS, entry, strict=True)))
         return out
