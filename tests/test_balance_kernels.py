@@ -69,22 +69,23 @@ class ReferenceFlat(FlatReference):
 
 
 def reference_torques(x, phi_ref, e, K, dphi_s, turn, theta_ref, dtheta_ref, dt, lim,
-                      k, c_ref, K_scissor, mean, gain, u_d, u_s, tau_body, tau_ff):
-    """`BalanceController.step`'s error and torque lines as they were (the loop's `k`
-    shadowing the lever after it included); returns the new scissor mean."""
-    for k, (dphi_k, phi_i, rate_i) in enumerate(  # (rebinds k: as it was)
+                      lever, c_ref, K_scissor, mean, gain, u_d, u_s, tau_body, tau_ff):
+    """`BalanceController.step`'s error and torque lines as they were in Python (the
+    scissor's error on `lever`, wheel angle per radian of yaw: the loop's index once
+    shadowed it); returns the new scissor mean."""
+    for i, (dphi_k, phi_i, rate_i) in enumerate(
             ((dphi_s - turn, _PHI_L, _RATE_L), (dphi_s + turn, _PHI_R, _RATE_R))):
-        err = min(max(x[phi_i] - (phi_ref[k] + dphi_k * dt), -lim), lim)
-        phi_ref[k] = x[phi_i] - err
-        e[1 + k] = err
-        e[4 + k] = x[rate_i] - dphi_k
+        err = min(max(x[phi_i] - (phi_ref[i] + dphi_k * dt), -lim), lim)
+        phi_ref[i] = x[phi_i] - err
+        e[1 + i] = err
+        e[4 + i] = x[rate_i] - dphi_k
     e[0] = x[_THETA] - theta_ref
     e[3] = x[_THETA_DOT] - dtheta_ref
     u = K @ e
     k_c, k_dc = K_scissor
-    e_c = k * x[_SCISSOR] - c_ref
+    e_c = lever * x[_SCISSOR] - c_ref
     mean += gain * (e_c - mean)
-    u_c = 0.5 * (k_c * (e_c - mean) + k_dc * k * x[_SCISSOR_RATE] - u_d)
+    u_c = 0.5 * (k_c * (e_c - mean) + k_dc * lever * x[_SCISSOR_RATE] - u_d)
     tau_ff[:] = tau_body
     tau_ff[WHEELS[0]] = 0.5 * u_s - u[0] + u_c
     tau_ff[WHEELS[1]] = 0.5 * u_s - u[1] - u_c
@@ -114,7 +115,8 @@ def check(cycles: int) -> None:
     e_a, e_b = np.zeros(6), np.zeros(6)
     tau_a, tau_b = np.zeros(N_ACTUATED), np.zeros(N_ACTUATED)
     mean_a = mean_b = 0.01
-    lim, k = config.wheel_error_max_rad, DEFAULT.geometry.wheel_distance / 2 / 0.127
+    lim = config.wheel_error_max_rad
+    lever = DEFAULT.geometry.wheel_distance / (2 * DEFAULT.geometry.wheel_radius)
     limited = swayed = saturated = 0
     for i in range(cycles):
         v_cmd = (0.0, 1.2, -0.8, 0.3)[(i // 200) % 4]
@@ -135,10 +137,10 @@ def check(cycles: int) -> None:
         lqr_error(x, phi_a, dphi_s - turn, dphi_s + turn, theta_ref, dtheta_ref, 0.001, lim,
                   e_a)
         u = K @ e_a
-        mean_a = wheel_torques(x, u, 1.0, c_ref, *K_scissor, u_d, u_s, 0.006, mean_a,
+        mean_a = wheel_torques(x, u, lever, c_ref, *K_scissor, u_d, u_s, 0.006, mean_a,
                                tau_body, tau_a)
         mean_b = reference_torques(x, phi_b, e_b, K, dphi_s, turn, theta_ref, dtheta_ref,
-                                   0.001, lim, k, c_ref, K_scissor, mean_b, 0.006, u_d, u_s,
+                                   0.001, lim, lever, c_ref, K_scissor, mean_b, 0.006, u_d, u_s,
                                    tau_body, tau_b)
         for a, b in ((e_a, e_b), (phi_a, phi_b), (tau_a, tau_b), (mean_a, mean_b)):
             np.testing.assert_array_equal(_bits(a), _bits(b))

@@ -1,7 +1,7 @@
 """The yaw with the legs' scissor compliance (`models/scissor_yaw.py`): its rigid limit
 is the pendulum's yaw block (7); its mode is the one measured; closed on the torso's
 yaw alone, the rigid block's gains drive that mode unstable, which the gain solved on
-it does not."""
+it does not; the balance controller applies that gain on the model's state."""
 
 from __future__ import annotations
 
@@ -10,9 +10,13 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
+from closed_loop import still_observation
+from wheelleg.control.balance import BalanceConfig, BalanceController
+from wheelleg.control.estimator import ESTIMATE_FIELDS, IDX, Estimator, yaw_state
 from wheelleg.control.joint_hold import joint_gains
 from wheelleg.control.lqr import DEFAULT_WEIGHTS, GainSchedule, _yaw_gains
-from wheelleg.control.posture import balanced_stance
+from wheelleg.control.posture import balanced_stance, initial_posture
+from wheelleg.control.types import OperatorCommand
 from wheelleg.models.scissor_yaw import ScissorModel
 from wheelleg.models.wheeled_inverted_pendulum import DecoupledLinearization, WipParams
 from wheelleg.robot.dynamics import Dynamics
@@ -94,3 +98,37 @@ def test_the_torso_only_gain_drives_the_scissor_unstable_and_the_scissor_gain_da
     for cycles in (2, 17, 27):
         for stiffness in (0.7, 1.0, 1.5):
             assert np.abs(_closed_loop_poles(model, K, cycles, stiffness)).max() < 0.999
+
+
+def _differential_torque(scissor_rad: float, scissor_rate_radps: float
+                         ) -> tuple[float, np.ndarray]:
+    """The balance controller's u_d = M_R - M_L [N m] one cycle after it took over,
+    standing still, the estimate then hand-made: the standing robot's with its scissor
+    and rate set to these; and the scissor's gains (2,) it had."""
+    estimator = Estimator(Dynamics(DEFAULT))
+    ctl = BalanceController(estimator)
+    q, pitch = initial_posture("stand", Dynamics(DEFAULT))
+    ctl.start(still_observation(q, pitch))
+    x = estimator.x.copy()
+    x[IDX["scissor_rad"]], x[IDX["scissor_rate_radps"]] = scissor_rad, scissor_rate_radps
+    estimator.update = lambda observation: x
+    tau = ctl.step(still_observation(q, pitch, 1e-3), OperatorCommand()).tau_ff
+    return tau[WHEELS[1]] - tau[WHEELS[0]], ctl.schedule.K_scissor.copy()
+
+
+def test_the_controller_closes_the_scissor_gain_on_the_models_state():
+    """The gain is solved on z in wheel-angle units (`yaw_state`: the estimate's scissor
+    times L_3 / (2 R_w)), so the controller's torque answers the estimated scissor as
+    u_d = -K z: its rate at once, its angle less the high-pass's share of one cycle. (A
+    lever of 1 in place of L_3 / (2 R_w) applied 0.77 of both.)"""
+    lever = DEFAULT.geometry.wheel_distance / (2 * DEFAULT.geometry.wheel_radius)
+    still, (k_c, k_dc) = _differential_torque(0.0, 0.0)
+    x = np.zeros(len(ESTIMATE_FIELDS))
+    x[IDX["scissor_rad"]], x[IDX["scissor_rate_radps"]] = 0.01, 0.2
+    z = np.zeros(4)
+    yaw_state(x, lever, z)
+    assert _differential_torque(0.0, 0.2)[0] - still == pytest.approx(-k_dc * z[3], rel=1e-3)
+    dt, corner_hz = 0.001, BalanceConfig().scissor_corner_hz
+    one_cycle = 1.0 - dt / (dt + 1.0 / (2 * np.pi * corner_hz))
+    assert _differential_torque(0.01, 0.0)[0] - still == pytest.approx(
+        -k_c * one_cycle * z[1], rel=1e-3)

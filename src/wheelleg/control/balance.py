@@ -291,7 +291,9 @@ class BalanceController:
         self.stances = StanceTable(estimator, self.config)
         g = self.params.geometry
         self.R = g.wheel_radius
-        self.half_track = g.wheel_distance / 2
+        self.yaw_lever = g.wheel_distance / (2 * self.R)
+        """Wheel angle per radian of yaw [-], L_3 / (2 R_w): the yaw model's and the
+        scissor reference's units (`models/scissor_yaw.py`)."""
         self.reference = FlatReference(self.params, self.config, dt_s)
         self.kp, self.kd = joint_gains(self.params)
         self.kp[list(WHEELS)] = self.kd[list(WHEELS)] = 0.0
@@ -343,7 +345,7 @@ class BalanceController:
         self._schedule()
         self._support()
         self._error = np.zeros(6)
-        self._scissor_mean = x[_SCISSOR] * self.half_track / self.R
+        self._scissor_mean = self.yaw_lever * x[_SCISSOR]
         q, dq = np.zeros(len(self.kp)), np.zeros(len(self.kp))
         self.stances.write(self.h_ref, 0.0, q, dq)
         self._joint_offset = observation.q[self._body] - q[self._body]
@@ -459,10 +461,11 @@ class BalanceController:
             (self._sway_amplitude, self._sway_phase, self._sway_w))
         yaw_rate_ref = self.yaw_rate_ref
         self.yaw_rate_ref = _toward(yaw_rate_ref, yaw_cmd, c.yaw_accel_max_radps2 * dt)
-        k = self.half_track / self.R  # wheel angle per radian of yaw
-        turn = self.yaw_rate_ref * k
+        lever = self.yaw_lever
+        turn = self.yaw_rate_ref * lever
         # The scissor and the torque with which the yaw model follows the reference.
-        c_ref, u_d = self._scissor_yaw.turning(turn, k * (self.yaw_rate_ref - yaw_rate_ref) / dt)
+        c_ref, u_d = self._scissor_yaw.turning(turn,
+                                               lever * (self.yaw_rate_ref - yaw_rate_ref) / dt)
         # Wheel-angle references advance at the reference rates; the error the LQR sees
         # is saturated by dragging the reference along.
         e = self._error
@@ -471,10 +474,7 @@ class BalanceController:
         u = self.K @ e  # numpy's product: BLAS sums in its own order
         k_c, k_dc = self.schedule.K_scissor
         cmd = self.command
-        # The scissor's error is taken with a lever of 1, not k: before the kernels, the
-        # error loop's index `k` (1 after it) shadowed the lever here, and the gains and
-        # results stand on that. Kept so that the results stay as they were.
-        self._scissor_mean = wheel_torques(x, u, 1.0, c_ref, k_c, k_dc, u_d, u_s,
+        self._scissor_mean = wheel_torques(x, u, lever, c_ref, k_c, k_dc, u_d, u_s,
                                            self._scissor_gain, self._scissor_mean,
                                            self._tau_body, cmd.tau_ff)
         # Body motion: the stance of the moving height reference, for the model's CoM
