@@ -418,6 +418,34 @@ def test_a_harder_push_late_in_the_kneeling_fall_ends_safe() -> None:
     assert np.isfinite(trace["tau"]).all() and np.isfinite(trace["estimate"]).all()
 
 
+def test_a_robot_whose_fall_is_slow_lands_on_its_knees(tmp_path: Path) -> None:
+    """Trial 86 of the 200-trial `kneel` campaign at cdea7e1, its robot from the lowered
+    squat: 4.6 % light, its CoM 8.8 mm high, 12 ms of latency. Its fall is slower than
+    the fold: with the fold let 0.15 ahead of the tilt, the legs went soft for the
+    touch-down 0.6 s before it came, the torso flopped forward over the hovering pads and
+    the robot went over its knees at 1.0 m/s. Held to its tilt, the fold ends as the
+    pads come down."""
+    s = Scenario.model_validate({
+        "description": "a slow kneeling fall", "duration_s": 4.0, "seed": 1723671249,
+        "robot": {"initial": {"mode": "balance", "pose": "squat", "com_height_m": 0.36},
+                  "perturbation": {
+                      "mass_scale": 0.9541033645501831, "link_length_scale": 0.9933110310704062,
+                      "com_offset_m": [-0.0027019682021269253, 0.0037184366979758406,
+                                       0.008804155932807497],
+                      "friction_scale": 1.0104982686703006,
+                      "torque_limit_scale": 0.9888845501310123}},
+        "sensors": {"model": "realistic", "latency_ms": 12, "command_latency_ms": 1,
+                    "noise_scale": 1.1764101765877264},
+        "operator": {"timeline": [{"t_s": 0.2, "request": "kneel"}]},
+        "expectations": [{"metric": "fell", "equals": False},
+                         {"metric": "kneel_com_x_m", "min": 0.078},
+                         {"metric": "kneel_margin_front_m", "min": 0.02},
+                         {"metric": "impact_vx_mps", "max": 0.6},
+                         {"metric": "knee_impact_force_peak_bw", "max": 2.5}]})
+    result = run_scenario(s, tmp_path, plots=False)
+    assert result.metrics["success"], result.metrics["expectations"]
+    assert kneel_phases(tmp_path)["kneeling"] < 4.0
+
 def side_push_while_crawling(force_n: float) -> Scenario:
     return Scenario.model_validate({
         "description": "side push while crawling", "duration_s": 3.0,

@@ -137,6 +137,7 @@ controllers:
     tip_s: 0.25
     fall_s: 0.5
     fold_lead: 0.15
+    fold_catchup: 1.3
     go_capture_m: 0.012
     stall_capture_m: 0.004
     abort_capture_m: 0.005

@@ -18,8 +18,9 @@ The robot falls forward onto its knee pads, the way the paper does it, in phases
    timed by the fall, closed on the estimated CoM and its rate: it runs at full speed
    while the capture point x + v_x sqrt(z / g) (where the falling pendulum is headed)
    is `go_capture_m` or more ahead of the axle, slows as it comes back and stops at
-   `stall_capture_m`, and it never runs more than `fold_lead` ahead of the stage that
-   the measured tilt says the fall has reached (`fold_tilt`). A push against the fall
+   `stall_capture_m`; it also slows as it runs ahead of the stage that the measured
+   tilt says the fall has reached (`fold_tilt`), to a stop `fold_lead` ahead, and
+   speeds up (`fold_catchup`) as it falls behind. A push against the fall
    thus holds the fold back, instead of swinging the torso back over a CoM that has
    stopped falling, or finishing the fold upright and dropping the folded robot onto
    its knees from high up. Should the capture point go `abort_capture_m` behind the
@@ -98,10 +99,24 @@ class KneelConfig:
     undisturbed fall (the `kneel` scenario's): the tilt grows slowly while the torso
     swings back, and fast once the legs are folded."""
     fold_lead: float = 0.15
-    """How far the fold may run ahead of the stage the tilt has reached [-]: an
-    undisturbed fall never waits; one held back by a push waits for the body to fall
-    instead of finishing the fold upright (whence the folded robot would drop onto its
-    knees from high up)."""
+    """How far ahead of the stage the tilt has reached the fold slows to a stop [-]: level
+    with it the fold runs at full speed, ahead of it slower in proportion. An undisturbed
+    fall lags its own stage by 0.02-0.04 and never slows; a slower one (a robot whose
+    fall starts with its capture point at 12-15 mm, not 19) is held to its tilt, and one
+    held back by a push waits for the body to fall, instead of finishing the fold upright
+    (whence the folded robot would drop onto its knees from high up). Let run at full
+    speed up to 0.15 ahead and stopped there, a slow fall finished the fold 0.1 ahead of
+    its tilt: the legs went soft 0.45-0.6 s before the touch-down and the torso flopped
+    forward over the hovering pads (21 of the `kneel` campaign's 200 robots went over
+    their knees); stopped short at 0.05 ahead, the torso's swing halted and threw ten
+    falls back over the axle, whose second tries hit the knees hard."""
+    fold_catchup: float = 1.3
+    """Speed of the fold, relative to full, once it lags the stage the tilt has reached by
+    1.25 `fold_lead` (faster in proportion from a quarter of it) [-]: a fall faster than
+    the fold (pushed from behind as the wheels turn back) would reach the knees before
+    the torso has swung back, and hit them at up to 3.9 body weights. At 1.3 the hips
+    peak at 7.8 rad/s, where the torque-speed line to 12 rad/s leaves them 35 % of their
+    torque."""
     go_capture_m: float = 0.012
     """Capture point of the CoM ahead of the axle at which the fold runs at full speed
     [m]: an undisturbed fall starts with it at 16 mm and only gains."""
@@ -373,15 +388,17 @@ class KneelController:
         """The fold along the joint path, timed by the fall, and the legs' impedance for
         the touch-down."""
         c, dt = self.config, self.balance.dt
-        # The fold runs at full speed, but never more than `fold_lead` ahead of how far
-        # the CoM has tilted forward (an undisturbed fall's tilt at each stage of the
-        # fold, `fold_tilt`), and it slows while the capture point says the fall is not
-        # heading forward.
+        # The fold keeps to the stage the CoM's forward tilt has reached (an undisturbed
+        # fall's tilt at each stage of the fold, `fold_tilt`): slower as it runs ahead,
+        # faster as it falls behind; and it slows while the capture point says the fall
+        # is not heading forward.
         tilt = float(x[IDX["theta_rad"]]) - self._fall_tilt
         stages, tilts = zip(*c.fold_tilt, strict=True)
-        allowed = float(np.interp(tilt, tilts, stages)) + c.fold_lead
+        stage = float(np.interp(tilt, tilts, stages))
         go = (self.capture_point(x) - c.stall_capture_m) / (c.go_capture_m - c.stall_capture_m)
-        rate = min(max(go, 0.0), 1.0) / c.fall_s if self._fold < allowed else 0.0
+        lead = (self._fold - stage) / c.fold_lead
+        speed = min(max(1.0 - lead, 0.0), max(go, 0.0), 1.0)
+        rate = (speed + (c.fold_catchup - 1.0) * min(max(-lead - 0.25, 0.0), 1.0)) / c.fall_s
         self._fold = min(self._fold + rate * dt, 1.0)
         # The joint path, min-jerk in the fold's progress, runs on through the landing.
         s, ds, _ = min_jerk(self._fold)
