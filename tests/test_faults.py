@@ -324,26 +324,26 @@ def kneel_phases(run_dir: Path) -> dict[str, float]:
     return {e["data"].get("phase"): e["t_s"] for e in events if e["kind"] == "info"}
 
 
-def test_kneel_rides_out_a_push_during_its_fall(tmp_path: Path) -> None:
-    result = run_scenario(load_scenario("push_during_kneel"), tmp_path, plots=False)
-    assert result.metrics["success"], result.metrics["expectations"]
-    phases = kneel_phases(tmp_path)
-    push = load_scenario("push_during_kneel").disturbances.pushes[0]
-    assert phases["fall"] < push.t_s < phases["land"]  # the push lands mid-fall
-
-
-def test_a_push_that_stalls_the_kneeling_fall_over_the_axle_still_lands(tmp_path: Path) -> None:
-    # 13 N s instead of 10: the CoM comes back over the axle and hovers there before the
-    # fall goes on. The edge is near: on the real parts 13.5 N s tips the robot backward
-    # (it took 14 on ideal sensors), 13 N s lands it 1.6 s after the fall began.
+@pytest.mark.parametrize("impulse_ns", [10.0, 13.0])
+def test_kneel_rides_out_a_push_during_its_fall(tmp_path: Path, impulse_ns: float) -> None:
+    """The scenario's push from the front halfway down (10 N s), and a harder one (13 N s,
+    which on the real parts had left the CoM hovering over the axle for a second): the
+    fold, kept to the fall, stops with it, the fall heads back over the axle, the balance
+    controller catches the robot and the second try lands. (Before the fold was kept to
+    the fall it finished over the stalled fall; the nominal robot landed on the first
+    try, and a slower one went over its knees.)"""
     s = load_scenario("push_during_kneel")
-    push = s.disturbances.pushes[0].model_copy(update={"force_n": (-130.0, 0.0, 0.0)})
+    push = s.disturbances.pushes[0].model_copy(update={"force_n": (-impulse_ns / 0.1, 0.0, 0.0)})
     s = s.model_copy(update={"disturbances": s.disturbances.model_copy(
         update={"pushes": [push]})})
     result = run_scenario(s, tmp_path, plots=False)
     assert result.metrics["success"], result.metrics["expectations"]
-    phases = kneel_phases(tmp_path)
-    assert phases["land"] - phases["fall"] > 1.5  # 2.5 times the nominal 0.6 s fall
+    events = [json.loads(line) for line in (tmp_path / "events.jsonl").read_text()
+              .splitlines()]
+    falls = [e["t_s"] for e in events if e["data"].get("phase") == "fall"]
+    retry = next(e for e in events if "balancing again" in e["message"])
+    assert len(falls) == 2 and falls[0] < push.t_s < retry["t_s"] < falls[1]
+    assert not [e for e in events if e["kind"] == "fault"]
 
 
 def test_a_fall_pushed_back_over_the_axle_is_caught_and_kneeling_tries_again(
@@ -377,7 +377,8 @@ def test_a_robot_whose_torso_com_lies_behind_the_model_is_caught_when_pushed_bac
     sends the fall back over the axle at 0.64 of the fold. Read from the biased estimate
     the capture point stayed ahead, and 0.64 was past the last stage given back to
     balance: the braked robot tipped backward into the safe mode. Counted from where the
-    estimate put the CoM when the tip began, it heads back, and the second try lands."""
+    estimate put the CoM when the tip began, it heads back, and the second try lands (the
+    fold, kept to the fall since, stops with it and the fall heads back at 0.47)."""
     s = load_scenario("push_during_kneel")
     robot = s.robot.model_copy(update={"perturbation": s.robot.perturbation.model_copy(update={
         "mass_scale": 1.0034167418417639, "link_length_scale": 1.0014071303121044,
@@ -393,7 +394,7 @@ def test_a_robot_whose_torso_com_lies_behind_the_model_is_caught_when_pushed_bac
     events = [json.loads(line) for line in (tmp_path / "events.jsonl").read_text()
               .splitlines()]
     retry = next(e for e in events if "balancing again" in e["message"])
-    assert retry["data"]["fold"] > 0.6  # past the old abort_fold_max
+    assert retry["data"]["capture_m"] < 0.0  # headed behind the axle it is over
     tip = next(e for e in events if e["data"].get("phase") == "tip")
     assert tip["data"]["com_x_still_m"] > 0.003  # the estimate's bias over the axle
 
