@@ -396,6 +396,8 @@ class KneelController:
         stages, tilts = zip(*c.fold_tilt, strict=True)
         stage = float(np.interp(tilt, tilts, stages))
         go = (self.capture_point(x) - c.stall_capture_m) / (c.go_capture_m - c.stall_capture_m)
+        # The fold's lead over the stage, in `fold_lead`s: full speed at 0, stopped at 1;
+        # the catch-up ramps in from a lag of 0.25 to its full speed at 1.25.
         lead = (self._fold - stage) / c.fold_lead
         speed = min(max(1.0 - lead, 0.0), max(go, 0.0), 1.0)
         rate = (speed + (c.fold_catchup - 1.0) * min(max(-lead - 0.25, 0.0), 1.0)) / c.fall_s
