@@ -333,7 +333,8 @@ def test_kneel_rides_out_a_push_during_its_fall(tmp_path: Path, impulse_ns: floa
     the fall it finished over the stalled fall; the nominal robot landed on the first
     try, and a slower one went over its knees.)"""
     s = load_scenario("push_during_kneel")
-    push = s.disturbances.pushes[0].model_copy(update={"force_n": (-impulse_ns / 0.1, 0.0, 0.0)})
+    push = s.disturbances.pushes[0]
+    push = push.model_copy(update={"force_n": (-impulse_ns / push.duration_s, 0.0, 0.0)})
     s = s.model_copy(update={"disturbances": s.disturbances.model_copy(
         update={"pushes": [push]})})
     result = run_scenario(s, tmp_path, plots=False)
@@ -445,7 +446,8 @@ def test_a_robot_whose_fall_is_slow_lands_on_its_knees(tmp_path: Path) -> None:
                          {"metric": "knee_impact_force_peak_bw", "max": 2.5}]})
     result = run_scenario(s, tmp_path, plots=False)
     assert result.metrics["success"], result.metrics["expectations"]
-    assert kneel_phases(tmp_path)["kneeling"] < 4.0
+    events = (tmp_path / "events.jsonl").read_text()
+    assert "kneel: settled" in events  # within the 4 s run
 
 def side_push_while_crawling(force_n: float) -> Scenario:
     return Scenario.model_validate({
