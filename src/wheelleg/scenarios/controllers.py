@@ -31,6 +31,14 @@ CONFIGS: dict[str, type] = get_type_hints(ControllerConfigs)
 
 
 @cache
+def _hints(cls: type) -> dict[str, Any]:
+    """`get_type_hints(cls)`, evaluated once per class: the annotations are fixed, and
+    evaluating their strings was most of the cost of a scenario's validation and of
+    its supervisor's set-up (a campaign does both for every trial)."""
+    return get_type_hints(cls)
+
+
+@cache
 def field_docs(cls: type) -> dict[str, str]:
     """The docstring written under each field of a dataclass, on one line."""
     tree = ast.parse(textwrap.dedent(inspect.getsource(cls)))
@@ -54,7 +62,7 @@ def keys_model(cls: type, base: type[BaseModel], module: str) -> type[BaseModel]
     `<cls>Keys` and set as a global of `module` (found there by name: a scenario is
     pickled for the campaign workers), with a nested model for each field that is a
     dataclass."""
-    hints = get_type_hints(cls)
+    hints = _hints(cls)
     docs = field_docs(cls)
     spec: dict[str, Any] = {}
     for f in tunable_fields(cls):
@@ -78,7 +86,7 @@ def keys_model(cls: type, base: type[BaseModel], module: str) -> type[BaseModel]
 
 def config(cls: type, keys: BaseModel) -> Any:
     """The config object `cls` of its validated keys: the defaults with the keys set."""
-    hints = get_type_hints(cls)
+    hints = _hints(cls)
     values = {}
     for f in tunable_fields(cls):
         value = getattr(keys, f.name)
