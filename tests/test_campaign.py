@@ -32,7 +32,7 @@ from wheelleg.eval.campaign import (
 from wheelleg.eval.campaign.report import label, unit
 from wheelleg.eval.campaign.spec import numeric_key
 from wheelleg.scenarios import Scenario, load_scenario
-from wheelleg.scenarios.loader import scenario_yaml
+from wheelleg.scenarios.loader import SAFE_DUMPER, builtin_names, scenario_yaml
 from wheelleg.scenarios.schema import Perturbation, Sensors
 
 DOCS = Path(__file__).resolve().parents[1] / "docs" / "campaigns.md"
@@ -313,6 +313,21 @@ def test_scenario_yaml_round_trips_every_builtin(tmp_path):
         path.write_text(scenario_yaml(scenario))
         assert load_scenario(path).model_dump(exclude={"source"}) == scenario.model_dump(
             exclude={"source"})
+
+
+def test_scenario_yaml_is_the_text_of_pyyamls_own_emitter():
+    # libyaml's emitter writes the files where PyYAML has it; every built-in and a draw
+    # of each (floats of every size, pushes, offsets) must come out as the Python one's.
+    if SAFE_DUMPER is yaml.SafeDumper:
+        pytest.skip("PyYAML without libyaml: the Python emitter is the one in use")
+    for name in builtin_names():
+        base = load_scenario(name)
+        for scenario in (base, make_trials(base, default_spec(), 1, seed=3)[0].scenario):
+            data = scenario.model_dump(mode="json", exclude={"name", "source"},
+                                       exclude_none=True)
+            assert scenario_yaml(scenario) == yaml.dump(
+                data, Dumper=yaml.SafeDumper, sort_keys=False, allow_unicode=True,
+                default_flow_style=None, width=10**6), name
 
 
 # --- a small campaign ------------------------------------------------------------------

@@ -19,6 +19,11 @@ from wheelleg.scenarios.schema import KeyPathError, Scenario, show_value
 BUILTIN_DIR = Path(__file__).parent / "builtin"
 """Where the built-in scenarios live, one `<name>.yaml` each."""
 
+SAFE_DUMPER = getattr(yaml, "CSafeDumper", yaml.SafeDumper)
+"""libyaml's safe emitter where PyYAML was built with it, else PyYAML's own: the same
+text (tests/test_scenarios.py), in a quarter of the time (a campaign writes a scenario
+file twice per trial: its own and the run's)."""
+
 _LOADER_KEYS = ("name", "source")
 """Scenario fields the loader sets from the file; a YAML file may not set them."""
 
@@ -185,5 +190,5 @@ def scenario_yaml(scenario: Scenario) -> str:
     source are not keys: they come from the file's name and path)."""
     data = scenario.model_dump(mode="json", exclude={"name", "source"}, exclude_none=True)
     # Flow style for the innermost lists and mappings; no line wrapping of descriptions.
-    return yaml.safe_dump(data, sort_keys=False, allow_unicode=True, default_flow_style=None,
-                          width=10**6)
+    return yaml.dump(data, Dumper=SAFE_DUMPER, sort_keys=False, allow_unicode=True,
+                     default_flow_style=None, width=10**6)
