@@ -16,6 +16,8 @@ import yaml
 from scipy.optimize import brentq
 
 from wheelleg.cli import main
+from wheelleg.control.com_height import ComHeightConfig, band_filters
+from wheelleg.control.types import Mode
 from wheelleg.eval.campaign import (
     DEFAULT_SPEC_YAML,
     CampaignError,
@@ -31,6 +33,8 @@ from wheelleg.eval.campaign import (
 )
 from wheelleg.eval.campaign.report import label, unit
 from wheelleg.eval.campaign.spec import numeric_key
+from wheelleg.eval.runner import prepare
+from wheelleg.robot.dynamics import Dynamics
 from wheelleg.scenarios import Scenario, load_scenario
 from wheelleg.scenarios.loader import SAFE_DUMPER, builtin_names, scenario_yaml
 from wheelleg.scenarios.schema import Perturbation, Sensors
@@ -328,6 +332,41 @@ def test_scenario_yaml_is_the_text_of_pyyamls_own_emitter():
             assert scenario_yaml(scenario) == yaml.dump(
                 data, Dumper=yaml.SafeDumper, sort_keys=False, allow_unicode=True,
                 default_flow_style=None, width=10**6), name
+
+
+def test_trials_in_one_worker_share_no_robot():
+    # A worker runs trial after trial in one process, with what is designed once per
+    # process cached (the config types' hints, the CoM height filters' band). Two
+    # trials of different robots built there one after the other: each simulated robot
+    # is its own draw, the controllers the nominal model's with each trial's bus.
+    base = load_scenario("kneel")
+    a, b = (t.scenario for t in make_trials(base, default_spec(), 2, seed=11))
+    pa, pb = (a.robot.perturbation, b.robot.perturbation)
+    assert pa.mass_scale != pb.mass_scale and pa.link_length_scale != pb.link_length_scale
+    loops = [prepare(s) for s in (a, b)]
+    masses = [float(loop.robot.model.body_mass.sum()) for loop in loops]
+    assert masses[0] / masses[1] == pytest.approx(pa.mass_scale / pb.mass_scale, rel=1e-12)
+    nominal_mass = Dynamics().total_mass_kg
+    thighs = [loop.robot.params.geometry.thigh for loop in loops]
+    assert thighs[0] / thighs[1] == pytest.approx(pa.link_length_scale / pb.link_length_scale)
+    sups = [loop.controller for loop in loops]
+    assert all(s.dynamics.total_mass_kg == nominal_mass for s in sups)
+    assert sups[0].dynamics is not sups[1].dynamics
+    assert [s.estimator.config.command_latency_s for s in sups] == [
+        a.sensors.command_latency_ms * 1e-3, b.sensors.command_latency_ms * 1e-3]
+    ids = [s.controller(Mode.BALANCE).com_height for s in sups]
+    assert np.array_equal(ids[0]._sos, ids[1]._sos)
+    assert not np.shares_memory(ids[0]._sos, ids[1]._sos)
+    assert not np.shares_memory(ids[0]._filters, ids[1]._filters)
+    # The band's sections shared within the process cannot be written into ...
+    sections = band_filters(ids[0].config, 0.001)
+    assert sections[0] is band_filters(ComHeightConfig(), 0.001)[0]
+    with pytest.raises(ValueError, match="read-only"):
+        sections[0][0, 0] = 0.0
+    # ... and another band or period is designed anew.
+    assert not np.array_equal(band_filters(ComHeightConfig(sway_hz=2.0), 0.001)[0],
+                              sections[0])
+    assert not np.array_equal(band_filters(ComHeightConfig(), 0.002)[0], sections[0])
 
 
 # --- a small campaign ------------------------------------------------------------------

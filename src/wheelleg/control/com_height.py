@@ -55,6 +55,7 @@ it, the 15 ms case learned -15.7 mm and stood 9 mm too high).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cache
 from math import exp, pi, sqrt
 
 import numba
@@ -110,13 +111,25 @@ class ComHeightConfig:
 def band_filters(config: ComHeightConfig, dt_s: float) -> tuple[np.ndarray, ...]:
     """Second-order sections of the band-pass H(s) (a 4th-order Butterworth around
     `sway_hz`), of H(s)/s (a rate in, an angle out) and H(s)/s^2 (an acceleration in,
-    a position out), discretised by the same bilinear transform."""
-    w0 = 2 * pi * config.sway_hz
-    z, p, k = butter(2, [w0 / config.band_ratio, w0 * config.band_ratio], btype="band",
-                     analog=True, output="zpk")
+    a position out), discretised by the same bilinear transform. Read-only: designed
+    once per band and period in a process (`_band_sections`) and shared."""
+    return _band_sections(config.sway_hz, config.band_ratio, dt_s)
+
+
+@cache
+def _band_sections(sway_hz: float, band_ratio: float, dt_s: float) -> tuple[np.ndarray, ...]:
+    """`band_filters` of the band around `sway_hz` [Hz], `band_ratio` [-] wide each way,
+    at the period `dt_s` [s]. SciPy's design was half of a supervisor's set-up, which a
+    campaign pays for every trial; the band is tuning, not the (randomized) robot."""
+    w0 = 2 * pi * sway_hz
+    z, p, k = butter(2, [w0 / band_ratio, w0 * band_ratio], btype="band", analog=True,
+                     output="zpk")
     assert len(z) == 2 and np.allclose(z, 0.0)  # the band-pass's zeros at the origin
     fs = 1.0 / dt_s
-    return tuple(zpk2sos(*bilinear_zpk(z[:n], p, k, fs)) for n in (2, 1, 0))
+    sections = tuple(zpk2sos(*bilinear_zpk(z[:n], p, k, fs)) for n in (2, 1, 0))
+    for sos in sections:
+        sos.flags.writeable = False
+    return sections
 
 
 class ComHeightIdentifier:
