@@ -7,7 +7,6 @@ keep theirs. A mode request is issued once, at its time.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from math import radians
 from typing import Protocol
 
@@ -25,14 +24,9 @@ class Entry(Protocol):
     request: str | None
 
 
-@dataclass
-class _Ramp:
-    t0: float
-    """[s]"""
-    t1: float
-    """[s]"""
-    start: float | None
-    end: float
+Ramp = tuple[float, float, float | None, float]
+"""A setpoint's move: from t0 [s] to t1 [s], from its value then (None: none yet, so
+it jumps) to the entry's."""
 
 
 def _entry_value(entry: Entry, name: str) -> float | None:
@@ -47,36 +41,36 @@ class Timeline:
 
     def __init__(self, entries: list[Entry], initial: OperatorCommand | None = None) -> None:
         initial = initial or OperatorCommand()
-        self._ramps: dict[str, list[_Ramp]] = {}
+        self._setpoints: list[tuple[str, float | None, list[Ramp]]] = []
+        """Each setpoint's name, initial value and ramps, as plain tuples: `at` runs every
+        control cycle, and attribute reads were most of its cost."""
         for name in SETPOINTS:
-            value = getattr(initial, name)
+            value = start = getattr(initial, name)
             ramps = []
             for e in entries:
                 target = _entry_value(e, name)
                 if target is None:
                     continue
-                ramps.append(_Ramp(e.t_s, e.t_s + e.ramp_s, value, target))
+                ramps.append((e.t_s, e.t_s + e.ramp_s, value, target))
                 value = target
-            self._ramps[name] = ramps
-        self._initial = initial
+            self._setpoints.append((name, start, ramps))
         self._requests = [(e.t_s, Request(e.request)) for e in entries if e.request is not None]
         self._next_request = 0
-
-    def _value(self, name: str, t: float) -> float | None:
-        value = getattr(self._initial, name)
-        for r in self._ramps[name]:
-            if t < r.t0:
-                break
-            if t >= r.t1 or r.start is None:
-                value = r.end
-            else:
-                value = r.start + (r.end - r.start) * (t - r.t0) / (r.t1 - r.t0)
-        return value
 
     def at(self, t_s: float) -> OperatorCommand:
         """The operator's command at time `t_s` [s]; a request appears in exactly one
         command, the first at or after its time."""
-        cmd = OperatorCommand(**{name: self._value(name, t_s) for name in SETPOINTS})
+        values = {}
+        for name, value, ramps in self._setpoints:
+            for t0, t1, start, end in ramps:
+                if t_s < t0:
+                    break
+                if t_s >= t1 or start is None:
+                    value = end
+                else:
+                    value = start + (end - start) * (t_s - t0) / (t1 - t0)
+            values[name] = value
+        cmd = OperatorCommand(**values)
         if cmd.v_mps is None:
             cmd.v_mps = 0.0
         if cmd.yaw_rate_radps is None:
