@@ -80,7 +80,8 @@ def instrument(times: Times) -> None:
     for name, row in {**SETUP, **AFTER}.items():
         setattr(runner, name, _timed(times, row, getattr(runner, name)))
     writer = runner.TelemetryWriter
-    writer.flush = _timed(times, "telemetry: chunks derived", writer.flush)
+    # Inside the telemetry row but for the last: a chunk is derived as it fills.
+    writer.flush = _timed(times, "loop: telemetry row, of it chunks derived", writer.flush)
     writer.columns = _timed(times, "telemetry: columns merged", writer.columns)
     writer.write = _timed(times, "files: telemetry (a failing trial)", writer.write)
     # Inside the loop's controller time: a mode's controller is built as it is entered.
@@ -142,6 +143,7 @@ def table(name: str, r: dict[str, Any]) -> list[str]:
         t["loop: the loop itself"] = t["loop: whole"] - sum(t[k] for k in loop_parts)
     named = [k for k in first if k not in ("whole trial", "success", "loop: whole")]
     for t in r["trials"]:
+        # The run folder's preparation, the event log, the last chunk derived.
         t["rest of run_trial"] = t["whole trial"] - t["loop: whole"] - sum(
             t[k] for k in named if not k.startswith("loop: "))
     raw50 = float(np.percentile(r["raw_step_us"], 50))
@@ -150,11 +152,11 @@ def table(name: str, r: dict[str, Any]) -> list[str]:
              f"{np.percentile(r['raw_step_us'], 99):.1f} us in this run",
              f"worker, once: imports {IMPORTS_S:.2f} s; driver, per trial: draw "
              f"{1e3 * r['draw_s']:.1f} ms, scenario file {1e3 * r['file_s']:.1f} ms",
-             f"  {'part':48s} {'first s':>8s} {'later s':>8s} {'share':>6s}"]
+             f"  {'part':56s} {'first s':>8s} {'later s':>8s} {'share':>6s}"]
     rows = [*sorted(k for k in first if k not in ("whole trial", "success")), "whole trial"]
     for k in rows:
         later = float(np.mean([t[k] for t in rest]))
-        lines.append(f"  {k:48s} {first[k]:8.3f} {later:8.3f} {100 * later / whole:5.1f}%")
+        lines.append(f"  {k:56s} {first[k]:8.3f} {later:8.3f} {100 * later / whole:5.1f}%")
     return lines
 
 
