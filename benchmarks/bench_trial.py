@@ -14,7 +14,8 @@ the metrics, and the files. The first trial also pays what a worker builds once
 (numba's cached kernels loaded, the kneeling target solved): it is its own column.
 The host's raw `mj_step` (crawl_rest's model, 5000 steps) is measured before the
 trials, as the yardstick of the same run: this VM's speed changes from minute to
-minute.
+minute. Each part is wall time; the whole trial's CPU time too, which other jobs on
+the cores stretch less.
 """
 
 from __future__ import annotations
@@ -124,9 +125,10 @@ def measure(name: str, trials: int, seed: int | None) -> dict[str, Any]:
         file_s = (time.perf_counter() - t0) / trials
         for t, d in zip(drawn, dirs, strict=True):
             times.clear()
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             metrics = workers.run_trial(t.scenario, d, keep_telemetry=False)
             times["whole trial"] = time.perf_counter() - t0
+            times["whole trial, CPU"] = time.process_time() - c0
             times["success"] = float(metrics["success"])
             out.append(dict(times))
     return {"raw_step_us": raw, "draw_s": draw_s, "file_s": file_s, "trials": out}
@@ -141,7 +143,8 @@ def table(name: str, r: dict[str, Any]) -> list[str]:
                   and ", of it " not in k]
     for t in r["trials"]:  # what the loop spends outside the parts timed
         t["loop: the loop itself"] = t["loop: whole"] - sum(t[k] for k in loop_parts)
-    named = [k for k in first if k not in ("whole trial", "success", "loop: whole")]
+    named = [k for k in first if not k.startswith("whole trial") and k not in ("success",
+                                                                            "loop: whole")]
     for t in r["trials"]:
         # The run folder's preparation, the event log, the last chunk derived.
         t["rest of run_trial"] = t["whole trial"] - t["loop: whole"] - sum(
@@ -153,7 +156,8 @@ def table(name: str, r: dict[str, Any]) -> list[str]:
              f"worker, once: imports {IMPORTS_S:.2f} s; driver, per trial: draw "
              f"{1e3 * r['draw_s']:.1f} ms, scenario file {1e3 * r['file_s']:.1f} ms",
              f"  {'part':56s} {'first s':>8s} {'later s':>8s} {'share':>6s}"]
-    rows = [*sorted(k for k in first if k not in ("whole trial", "success")), "whole trial"]
+    rows = [*sorted(k for k in first if not k.startswith("whole trial") and k != "success"),
+            "whole trial", "whole trial, CPU"]
     for k in rows:
         later = float(np.mean([t[k] for t in rest]))
         lines.append(f"  {k:56s} {first[k]:8.3f} {later:8.3f} {100 * later / whole:5.1f}%")
