@@ -137,6 +137,11 @@ def measure(name: str, trials: int, seed: int | None) -> dict[str, Any]:
 def table(name: str, r: dict[str, Any]) -> list[str]:
     """The split, per part: the first trial's seconds, the later trials' mean and its
     share of their mean trial."""
+    # A part one trial did not reach (a failing trial's telemetry file) took it 0 s.
+    keys = list(dict.fromkeys(k for t in r["trials"] for k in t))
+    for t in r["trials"]:
+        for k in keys:
+            t.setdefault(k, 0.0)
     first, rest = r["trials"][0], r["trials"][1:] or r["trials"][:1]
     whole = np.mean([t["whole trial"] for t in rest])
     loop_parts = [k for k in first if k.startswith("loop: ") and k != "loop: whole"
