@@ -39,12 +39,12 @@ import quadprog  # noqa: E402
 
 # The sibling scripts: run as a script, this folder is on sys.path.
 from bench_breakdown import PARTS, breakdown  # noqa: E402
+from bench_campaign import measure as campaign_benchmark  # noqa: E402
 from bench_control_cycle import cycles  # noqa: E402
 from bench_gain_update import sequence  # noqa: E402
 from bench_sim_loop import raw_block  # noqa: E402
 from bench_standup import QP_TARGET_US, standup_round  # noqa: E402
 from wheelleg.control.lqr import GainSchedule, exact_gain  # noqa: E402
-from wheelleg.eval.campaign import run_campaign  # noqa: E402
 from wheelleg.eval.runner import prepare, run_scenario  # noqa: E402
 from wheelleg.models.wheeled_inverted_pendulum import WipParams  # noqa: E402
 from wheelleg.planning import crawl_path  # noqa: E402
@@ -231,30 +231,8 @@ def process_realtime_factors(rounds: int) -> dict[str, Any]:
 
 def campaign(trials: int, workers: int) -> dict[str, Any]:
     """A default-randomization local campaign of crawl_rest (5 s simulated a trial),
-    and the peak resident memory [MiB] of its largest worker."""
-    name = "crawl_rest"
-    # Linux starts a child's max RSS at its parent's RSS when it forks (before the
-    # exec of spawn), so a worker's figure is its own only above the driver's now.
-    driver_mib = _rss_mib(resource.RUSAGE_SELF)
-    with tempfile.TemporaryDirectory() as tmp:
-        t0 = time.perf_counter()
-        result = run_campaign(load_scenario(name), trials, Path(tmp) / "c", seed=0,
-                              backend="local", workers=workers, progress=False)
-        wall = time.perf_counter() - t0
-        trial_walls = np.array([json.loads((d / "metrics.json").read_text())["wall_time_s"]
-                                for d in (Path(tmp) / "c" / "trials").iterdir()])
-    per_min = 60.0 * trials / wall
-    # Each worker's start-up (imports, first model) is paid once per campaign, not per
-    # trial: 200 trials take that plus 200 mean trials shared by the workers.
-    per_trial = trial_walls.mean() / min(workers, trials)
-    startup = max(wall - trials * per_trial, 0.0)
-    return {"scenario": name, "trials": trials, "workers": workers, "wall_time_s": wall,
-            "trials_per_min": per_min, "startup_s": startup,
-            "minutes_for_200": (startup + 200 * per_trial) / 60.0,
-            "trial_wall_s": percentiles(trial_walls),
-            "succeeded": result.summary["success"]["count"],
-            "driver_rss_at_start_mib": driver_mib,
-            "largest_worker_peak_rss_mib": _rss_mib(resource.RUSAGE_CHILDREN)}
+    and the peak resident memory [MiB] of its largest worker (`bench_campaign`)."""
+    return campaign_benchmark("crawl_rest", trials, workers)
 
 
 def _rss_mib(who: int) -> float:
@@ -317,7 +295,8 @@ def rows(r: dict[str, Any]) -> list[tuple[str, str, str, str]]:
     out.append(("campaign", f"{c['scenario']}, {c['workers']} local workers",
                 f"{c['trials_per_min']:.0f} trials/min",
                 f"{c['trials']} trials in {c['wall_time_s']:.1f} s (one trial p50 "
-                f"{t['p50']:.2f} s, p99 {t['p99']:.2f} s; start-up {c['startup_s']:.0f} s); "
+                f"{t['p50']:.2f} s, {c['trial_raw_steps_per_cycle']:.1f} raw steps a cycle, "
+                f"p99 {t['p99']:.2f} s; paid once {c['startup_s']:.0f} s); "
                 f"200 trials ~ {c['minutes_for_200']:.1f} min"))
     out.append(("peak memory", "this process", f"{r['peak_rss_mib']:.0f} MiB",
                 "max RSS, with every in-process run above"))
