@@ -21,7 +21,7 @@ BUILTIN_DIR = Path(__file__).parent / "builtin"
 
 SAFE_DUMPER = getattr(yaml, "CSafeDumper", yaml.SafeDumper)
 """libyaml's safe emitter where PyYAML was built with it, else PyYAML's own: the same
-text (tests/test_scenarios.py), in a quarter of the time (a campaign writes a scenario
+text (tests/test_campaign.py), in a quarter of the time (a campaign writes a scenario
 file twice per trial: its own and the run's)."""
 
 _LOADER_KEYS = ("name", "source")
