@@ -245,8 +245,9 @@ def test_the_split_draws_the_trials_main_drew():
     golden = json.loads((Path(__file__).parent / "data" / "campaign_draws_main.json")
                         .read_text())
     spec = RandomizationSpec.model_validate(yaml.safe_load(golden["spec"]))
-    trials = make_trials(load_scenario(golden["scenario"]), spec, len(golden["trials"]),
-                         golden["seed"])
+    # Push times are drawn over the run: the scenario as long as when they were recorded.
+    scenario = load_scenario(golden["scenario"]).model_copy(update={"duration_s": 10.0})
+    trials = make_trials(scenario, spec, len(golden["trials"]), golden["seed"])
     assert [{"index": t.index, "seed": t.seed, "draw": t.draw} for t in trials] == \
         golden["trials"]
     assert any(t.draw["push_count"] == 2 for t in trials)

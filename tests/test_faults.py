@@ -400,24 +400,70 @@ def test_a_robot_whose_torso_com_lies_behind_the_model_is_caught_when_pushed_bac
     assert tip["data"]["com_x_still_m"] > 0.003  # the estimate's bias over the axle
 
 
-def test_a_harder_push_late_in_the_kneeling_fall_ends_safe() -> None:
-    """From the lowered squat, so the fall starts at 0.45 s; 20 N s from the front at
-    0.85 s, 0.8 of the way into the fold, past the last stage given back to balance
-    (at 0.7 s the balance controller catches the robot and the second try lands). The
-    folded robot stops nearly upright, its pads high, and topples forward over them:
-    the kneel says it failed once its CoM is far below the kneeling posture's."""
-    s = Scenario.model_validate({
-        "description": "hard push while kneeling down", "duration_s": 3.0,
+def test_pads_stopped_short_by_a_push_are_held_stiff_until_the_fall_goes_on(
+        tmp_path: Path) -> None:
+    """Trial 0 of the 200-trial `push_during_kneel` campaign at c52d4d6, its draws
+    resolved: the torso CoM 8.7 mm forward, 1 ms of latency, no push but the scenario's.
+    The legs had gone soft for the touch-down when the push stopped the fall with the pads
+    6 cm up; on soft legs the torso flopped forward over them for 0.8 s and the robot
+    went over its knees at 0.9 m/s. Stiff again where they are until the fall goes on,
+    the legs bring the pads down."""
+    s = load_scenario("push_during_kneel")
+    robot = s.robot.model_copy(update={"perturbation": s.robot.perturbation.model_copy(update={
+        "mass_scale": 1.0065131765561464, "link_length_scale": 1.0050931576122482,
+        "com_offset_m": (0.008708662739533418, -0.00040250905834921837, 0.005416669939064967),
+        "friction_scale": 1.1891207569896172, "torque_limit_scale": 0.9848542580865237})})
+    sensors = s.sensors.model_copy(update={
+        "latency_ms": 1, "command_latency_ms": 1, "noise_scale": 1.3422997155934708,
+        "gyro_bias_radps": (0.0007719830346379634, -0.0007172775897639448,
+                            -0.00011450846805240752)})
+    s = s.model_copy(update={"seed": 3581274545, "robot": robot, "sensors": sensors})
+    result = run_scenario(s, tmp_path, plots=False)
+    assert result.metrics["success"], result.metrics["expectations"]
+    assert result.metrics["impact_vx_mps"] < 0.6
+
+
+def shove_from_behind(impulse_ns: float) -> Scenario:
+    """From the lowered squat, so the fall starts at 0.45 s: a shove from behind at
+    0.85 s, 0.8 of the way into the fold, high on the torso."""
+    return Scenario.model_validate({
+        "description": "shove from behind while kneeling down", "duration_s": 4.0,
         "robot": {"initial": {"mode": "balance", "pose": "squat", "com_height_m": 0.36}},
         "operator": {"timeline": [{"t_s": 0.2, "request": "kneel"}]},
-        "disturbances": {"pushes": [{"t_s": 0.85, "force_n": [-200.0, 0.0, 0.0],
-                                     "duration_s": 0.1, "point_m": [0.0, 0.0, 0.25]}]}})
-    _, supervisor, events, trace = closed_loop_trace(s, 3.0)
+        "disturbances": {"pushes": [{"t_s": 0.85, "force_n": [10 * impulse_ns, 0.0, 0.0],
+                                     "duration_s": 0.1, "point_m": [0.0, 0.0, 0.25]}]},
+        "expectations": [{"metric": "fell", "equals": False},
+                         {"metric": "body_contacts", "max": 0},
+                         {"metric": "kneel_com_x_m", "min": 0.078},
+                         {"metric": "kneel_margin_rear_m", "min": 0.02}]})
+
+
+def test_a_shove_from_behind_that_throws_the_robot_over_its_knees_ends_safe() -> None:
+    """100 N s: the robot lands at 1.2 m/s and topples forward over its pads. The kneel
+    says it failed, and how, before the torso touches the floor."""
+    _, supervisor, events, trace = closed_loop_trace(shove_from_behind(100.0), 4.0)
     assert supervisor.mode is Mode.SAFE
     fault = next(e for e in events if e.kind == "fault")
     assert "kneel failed" in fault.message and fault.data == {"from": "kneel", "to": "safe"}
-    assert any("over the knees" in e.message for e in events)
+    said = next(e for e in events if e.message.startswith("kneel: over the knees"))
+    touched = [e.t_s for e in events if e.kind == "contact" and e.data["part"] == "torso"]
+    assert touched and said.t_s < min(touched)
     assert np.isfinite(trace["tau"]).all() and np.isfinite(trace["estimate"]).all()
+
+
+def test_a_landing_rocked_back_onto_the_wheels_is_caught_by_them(tmp_path: Path) -> None:
+    """60 N s: the robot lands at 0.9 m/s, pivots onto its pads with the wheels lifting,
+    swings back onto its wheels and lifts the pads. On braked wheels it went on over
+    them, its head to the floor behind (the kneel then said "back over the wheels" and
+    went safe); rolled back under it, the wheels tip it forward onto its pads again."""
+    result = run_scenario(shove_from_behind(60.0), tmp_path, plots=False)
+    assert result.metrics["success"], result.metrics["expectations"]
+    tel = read_telemetry(tmp_path / "telemetry.parquet")
+    t, knees = tel["time_s"], tel["contacts_knee"]
+    landed = t[np.flatnonzero(knees > 0)[0]]
+    lifted = (t > landed + 0.3) & (knees == 0)
+    assert lifted.sum() > 100  # the pads were off the ground for 0.1 s and more
+    assert knees[-1] > 0
 
 
 def test_a_robot_whose_fall_is_slow_lands_on_its_knees(tmp_path: Path) -> None:

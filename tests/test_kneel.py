@@ -10,14 +10,14 @@ import pytest
 
 from closed_loop import closed_loop, still_observation
 from wheelleg.control.balance import BalanceConfig, BalanceController
-from wheelleg.control.estimator import Estimator
+from wheelleg.control.estimator import IDX, Estimator
 from wheelleg.control.kneel import PHASES, KneelConfig, KneelController
 from wheelleg.control.posture import initial_posture
 from wheelleg.control.types import Mode, OperatorCommand
 from wheelleg.eval.kneel_metrics import kneel_metrics
 from wheelleg.models.kneel import kneel_target, stable_region
 from wheelleg.robot.dynamics import Dynamics
-from wheelleg.robot.joints import N_ACTUATED
+from wheelleg.robot.joints import N_ACTUATED, WHEELS
 from wheelleg.robot.params import DEFAULT
 from wheelleg.robot.rotations import pitch_quat
 from wheelleg.scenarios.schema import Scenario
@@ -96,6 +96,58 @@ def test_falling_backward_while_tipping_is_a_failed_kneel():
     assert ctl.falling()
     pitch_to(ctl, q, -1.0, 0.0, t)
     assert not ctl.falling()
+
+
+def test_rocked_back_onto_its_wheels_the_wheels_roll_back_under_it():
+    """Kneeling, then rocking back about the axle at 0.6 rad/s until the pads are 7 cm
+    up and the CoM 6 cm ahead of the axle, heading back: the wheels are asked to roll
+    back by the speed that puts the capture point where the kneeling posture's CoM rests
+    again; on the pads they stay where they are."""
+    ctl, c = controller(), KneelConfig()
+    q, pitch = np.asarray(KNEEL.q_rad), KNEEL.torso_pitch_rad
+    ctl.start(still_observation(q, pitch))
+    cmd = ctl.step(still_observation(q, pitch, 0.001), OperatorCommand())
+    wheels = list(WHEELS)
+    np.testing.assert_array_equal(cmd.dq_ref[wheels], 0.0)
+    t = pitch_to(ctl, q, pitch, pitch - 0.2, 0.001, seconds=0.3)
+    rolled = q.copy()
+    rolled[wheels] = -0.4  # the wheels have turned back against the calves
+    obs = still_observation(rolled, pitch - 0.2, t + 0.001, -0.2 / 0.3)
+    obs.dq[wheels] = (-0.3, -0.3)  # and still turn, which the ask adds to
+    cmd = ctl.step(obs, OperatorCommand())
+    x = ctl.estimator.x
+    T = np.sqrt(x[IDX["com_z_m"]] / 9.81)
+    short = KNEEL.com_m[0] - (x[IDX["com_x_m"]] + x[IDX["com_vx_mps"]] * T)
+    assert ctl.knee_clearance() > 0.05 and 0.0 < x[IDX["com_x_m"]] < 0.08
+    assert short > 0.01
+    np.testing.assert_allclose(cmd.dq_ref[wheels], -0.3 - short / (T * G.wheel_radius))
+    np.testing.assert_allclose(cmd.q_ref[wheels], -0.4)  # the speed gain alone acts
+    # Back on the pads, still: the wheels stop where they are.
+    t = pitch_to(ctl, rolled, pitch - 0.2, pitch, t + 0.001, seconds=0.3)
+    for k in range(1, 300):
+        ctl.estimator.update(still_observation(rolled, pitch, t + k * 1e-3))
+    assert ctl.knee_clearance() < c.contact_clearance_m
+    cmd = ctl.step(still_observation(rolled, pitch, t + 0.3), OperatorCommand())
+    np.testing.assert_array_equal(cmd.dq_ref[wheels], 0.0)
+    np.testing.assert_allclose(cmd.q_ref[wheels], -0.4)
+
+
+def test_landed_and_rocked_back_over_the_wheels_is_a_failed_kneel():
+    """Landed from the fall, the robot tilting back past the balance's fall tilt behind
+    the axle has gone over its wheels, which the kneel says; placed kneeling (no fall),
+    the same tilt is not judged so."""
+    q, pitch = np.asarray(KNEEL.q_rad), KNEEL.torso_pitch_rad
+    for landed in (True, False):
+        ctl = controller()
+        ctl.start(still_observation(q, pitch))
+        ctl.impact_com_velocity_mps = (0.6, 0.0) if landed else None
+        t = pitch_to(ctl, q, pitch, pitch - 0.9, 0.0)
+        assert not ctl.falling()  # rocking back, the CoM still ahead of the fall tilt
+        pitch_to(ctl, q, pitch - 0.9, pitch - 1.3, t)
+        assert ctl.estimator.x[IDX["theta_rad"]] < -BalanceConfig().fall_theta_rad
+        assert ctl.falling() is landed
+        said = [e.message for e in ctl.events]
+        assert any(m.startswith("kneel: back over the wheels") for m in said) is landed
 
 
 def test_the_lowering_height_must_be_a_balanced_stance():

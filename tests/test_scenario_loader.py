@@ -147,6 +147,7 @@ controllers:
     contact_clearance_m: 0.004
     kneeling_clearance_m: 0.01
     soften_s: 0.25
+    rearm_s: 0.5
     descent_tau_s: 0.01
     landing_stiffness: 0.02
     landing_damping: 0.1
@@ -968,6 +969,8 @@ def test_doc_documents_every_key() -> None:
      "must be at least balance.h_max_m (0.72), got 0.71"),
     ({"kneel": {"lower_com_height_m": 0.8}}, "controllers.kneel.lower_com_height_m: must be "
      "within the balanced stances"),
+    ({"kneel": {"soften_s": 0.3, "rearm_s": 0.3}}, "controllers.kneel.rearm_s: must be above "
+     "kneel.soften_s (0.3 s), got 0.3"),
     ({"standup": {"handover": {"com_x_m": 0.0}}}, "controllers.standup.handover.com_x_m: "),
     ({"standup": {"handover": {"pitch_rate_radps": -0.1}}},
      "controllers.standup.handover.pitch_rate_radps: "),

@@ -30,12 +30,16 @@ The robot falls forward onto its knee pads, the way the paper does it, in phases
    the pads would reach the ground within `soften_s` at their estimated height (from
    the IMU attitude and the joint angles) and descent rate: the pads then meet the
    ground with the legs' inertia, not the whole body behind knees that sit at their
-   joint limit (stiff, the impact is some 3.5 body weights). Knee contact is detected
+   joint limit (stiff, the impact is some 3.5 body weights). Should the pads stop
+   short of the ground (a push against the fall), the legs turn stiff again where they
+   are (`rearm_s`) until the fall brings the pads down again. Knee contact is detected
    from the same estimate; the damping then rises at once to catch the torso's swing,
    which would otherwise rock the robot off its knees, and the stiffness returns over
-   `landing_s`.
+   `landing_s`. A landing hard enough to rock the robot back onto its wheels, the pads
+   lifted, is caught by the wheels rolling back under it.
 5. `kneeling`: the posture is held with the static torques on wheels and knee pads as
-   feed-forward; `done` once the estimated CoM is still.
+   feed-forward (the wheels catching a rock back as in `land`); `done` once the
+   estimated CoM is still.
 
 Started with the knee pads already on the ground (after `crawl_to_kneel`, or a run that
 starts kneeling), it goes straight to `kneeling`. Everything runs on the `Observation`.
@@ -147,6 +151,13 @@ class KneelConfig:
     height and descent rate, would reach the ground within this [s]. Stiff until the
     touch-down, the pads hit the ground with the whole body behind them, 3.5 times the
     robot's weight; soft for longer, the torso flops forward onto its hands."""
+    rearm_s: float = 0.5
+    """Soft, the legs turn stiff again, holding the posture they have reached, when the
+    pads at their estimated height and descent rate would not reach the ground within
+    this [s]; they turn soft again by `soften_s`. The fold lowers the pads faster than
+    the fall does, and a push against the fall can stop them a few centimetres up: on
+    soft legs the torso then flops forward over them, and the robot went over its knees
+    (37 of `push_during_kneel`'s 44 failures of 200 before this)."""
     descent_tau_s: float = 0.01
     """Time constant of the low-pass on the pads' estimated descent rate [s]."""
     landing_stiffness: float = 0.02
@@ -235,6 +246,10 @@ class KneelController:
         """The knee pads' estimated height in the last cycle [m]."""
         self._descent = 0.0
         """Their estimated descent rate, low-passed [m/s]."""
+        self._soft = False
+        """The legs are soft for the touch-down."""
+        self._held: np.ndarray | None = None
+        """The legs' posture held stiff after a touch-down that did not come [rad]."""
         self._retry = False
         """The lowering is another try, after a fall that went back."""
         self._q_start = self.q_kneel.copy()
@@ -262,20 +277,24 @@ class KneelController:
     def falling(self) -> bool:
         """The kneel has failed: tipping backward while falling, no knee contact
         `fall_timeout_s` after the fall began, or, landed from the fall, gone over the
-        knees (a posture reached by a motion, or the start's, is not judged so), which
-        it says in an event."""
+        knees or rocked back over the wheels (a posture reached by a motion, or the
+        start's, is not judged so), which it says in an event."""
+        x = self.estimator.x
+        backward = x[IDX["theta_rad"]] < -self.balance.config.fall_theta_rad
         if self.phase in ("land", "kneeling") and self.impact_com_velocity_mps is not None:
-            z, z_kneel = float(self.estimator.x[IDX["com_z_m"]]), self.solution.com_m[1]
+            z, z_kneel = float(x[IDX["com_z_m"]]), self.solution.com_m[1]
             over = z < self.config.overturned_com_fraction * z_kneel
-            if over:
+            # A hard landing can rock the robot back off its pads: behind the axle by the
+            # balance's own fall tilt, nothing but the torso itself stops it.
+            if over or backward:
                 t = self._t_phase + self._elapsed
-                self.events.emit(Event(t, "info", f"kneel: over the knees, CoM at z {z:.2f} m "
-                                       f"(kneeling {z_kneel:.2f} m)",
-                                       {"phase": self.phase, "com_z_m": z}))
-            return over
+                where = "over the knees" if over else "back over the wheels"
+                self.events.emit(Event(t, "info", f"kneel: {where}, CoM at z {z:.2f} m, tilt "
+                                       f"{float(x[IDX['theta_rad']]):+.2f} rad (kneeling "
+                                       f"{z_kneel:.2f} m)", {"phase": self.phase, "com_z_m": z}))
+            return bool(over or backward)
         if self.phase not in ("tip", "fall"):
             return False
-        backward = self.estimator.x[IDX["theta_rad"]] < -self.balance.config.fall_theta_rad
         late = self.phase == "fall" and self._elapsed > self.config.fall_timeout_s
         return bool(backward or late)
 
@@ -336,6 +355,7 @@ class KneelController:
                 self._enter(t, "fall", "wheels stopped, folding into the kneeling posture")
                 self._fold = 0.0
                 self._clearance, self._descent = None, 0.0
+                self._soft, self._held = False, None
                 self._fall_tilt = float(x[IDX["theta_rad"]])
             return cmd
         if self.phase == "fall" and self._fold < c.abort_fold_max \
@@ -350,7 +370,7 @@ class KneelController:
                         fold=self._fold)
             return self._lower(observation, x)
         if self.phase in ("fall", "land"):
-            self._fall(cmd, x)
+            self._fall(cmd, x, observation)
         if self.phase == "fall" and self.knee_clearance() < c.contact_clearance_m:
             v = (float(x[IDX["com_vx_mps"]]), float(x[IDX["com_vz_mps"]]))
             self.impact_com_velocity_mps = v
@@ -371,7 +391,33 @@ class KneelController:
         if self.phase == "kneeling":
             cmd.q_ref[self._body], cmd.dq_ref[self._body] = self.q_kneel[self._body], 0.0
             self._settle(t, x)
+        if self.phase in ("land", "kneeling"):
+            self._rock_back(cmd, observation, x)
         return cmd
+
+    def _rock_back(self, cmd: Command, observation: Observation, x: np.ndarray) -> None:
+        """Landed and rocked back onto the wheels, the pads lifted: the wheels are asked
+        for the axle speed that would put the capture point x + v_x T (T = sqrt(z / g),
+        v_x counted against the axle) back where the kneeling posture's CoM (27) rests.
+        A hard landing pivots the robot onto its pads, the wheels lifting; it swings back
+        onto its wheels and lifts the pads, and on braked wheels it went on over them,
+        its head to the floor behind (11 of 19 `push_during_kneel` failures of 200). On
+        its wheels alone it is a wheeled pendulum again, and the axle moved back under
+        it tips it forward onto its pads. The wheels' speed gain alone acts (their
+        position reference follows them), so the torque grows with how far the capture
+        point is short. On the pads, or pivoted onto them with the wheels lifted (the
+        estimate then puts the pads below the ground), the wheels stay where they are."""
+        c, wheels = self.config, self._wheels
+        z = float(x[IDX["com_z_m"]])
+        T = sqrt(max(z, 0.0) / GRAVITY_MPS2)
+        capture = float(x[IDX["com_x_m"]]) + float(x[IDX["com_vx_mps"]]) * T
+        short = self.solution.com_m[0] - capture
+        if z > 0.0 and short > 0.0 and self.knee_clearance() > c.contact_clearance_m:
+            self._wheel_hold = observation.q[wheels].copy()
+            rate = observation.dq[wheels] - short / (T * self.params.geometry.wheel_radius)
+        else:
+            rate = 0.0
+        cmd.q_ref[wheels], cmd.dq_ref[wheels] = self._wheel_hold, rate
 
     def capture_point(self, x: np.ndarray) -> float:
         """Where the falling CoM is headed, ahead of the axle [m]: the capture point
@@ -384,7 +430,7 @@ class KneelController:
         return (float(x[IDX["com_x_m"]]) - self._com_x_still
                 + float(x[IDX["com_vx_mps"]]) * sqrt(z / GRAVITY_MPS2))
 
-    def _fall(self, cmd: Command, x: np.ndarray) -> None:
+    def _fall(self, cmd: Command, x: np.ndarray, observation: Observation) -> None:
         """The fold along the joint path, timed by the fall, and the legs' impedance for
         the touch-down."""
         c, dt = self.config, self.balance.dt
@@ -413,10 +459,20 @@ class KneelController:
         descent = (self._clearance - clearance) / dt if self._clearance is not None else 0.0
         self._clearance = clearance
         self._descent += dt / c.descent_tau_s * (descent - self._descent)
-        if self.phase == "fall" and clearance < c.soften_s * max(self._descent, 0.0):
-            legs = self._legs
+        if self.phase != "fall":
+            return
+        legs, descent = self._legs, max(self._descent, 0.0)
+        if not self._soft and clearance < c.soften_s * descent:
+            self._soft = True
             cmd.kp[legs] = self.kp[legs] * c.landing_stiffness
             cmd.kd[legs] = self.kd[legs] * c.landing_damping
+        elif self._soft and clearance > c.rearm_s * descent:
+            # The touch-down did not come: stiff where the legs are, not back to the
+            # fold's path, which would throw the torso forward.
+            self._soft, self._held = False, observation.q[legs].copy()
+            cmd.kp[legs], cmd.kd[legs] = self.kp[legs], self.kd[legs]
+        if not self._soft and self._held is not None:
+            cmd.q_ref[legs], cmd.dq_ref[legs] = self._held, 0.0
 
     def _lower(self, observation: Observation, x: np.ndarray) -> Command:
         c = self.config

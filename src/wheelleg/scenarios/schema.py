@@ -728,7 +728,7 @@ class Expectation(StrictModel):
 def _consistent(self: BaseModel) -> BaseModel:
     """Cross-field checks of the tuning: the balanced stance range (the stance table
     reaching at least its top), and the kneel's lowering height and the stand-up's
-    target height within it."""
+    target height within it, and the kneel's stiff-again horizon beyond its soften one."""
     c = configs(self)
     b = c.balance
     if b.h_max_m <= b.h_min_m:
@@ -744,6 +744,11 @@ def _consistent(self: BaseModel) -> BaseModel:
         raise KeyPathError(("kneel", "lower_com_height_m"),
                            f"must be within the balanced stances, balance.h_min_m to h_max_m "
                            f"({b.h_min_m:g}-{b.h_max_m:g} m)")
+    if c.kneel.rearm_s <= c.kneel.soften_s:
+        # Between the two horizons the legs would turn soft and stiff on alternate cycles.
+        k = c.kneel
+        raise KeyPathError(("kneel", "rearm_s"), f"must be above kneel.soften_s "
+                                                 f"({k.soften_s:g} s), got {k.rearm_s:g}")
     if not b.h_min_m <= c.standup.target_height_m <= b.h_max_m:
         raise KeyPathError(("standup", "target_height_m"),
                            f"must be within the balanced stances, balance.h_min_m to h_max_m "

@@ -3,8 +3,11 @@
 # (6 s at its 0.06 m/s), the wheels turn back by 0.15 rad so that the robot tips
 # forward, stop, and the joints fold into the optimal kneeling posture of (27) during
 # the fall (control/kneel.py). The paper reports P_CoM_x > 0.078 m once kneeling.
+# The run goes on 4.7 s after the undisturbed landing (7.3 s): time for a second try
+# after a fall given back to balance (its 1 s wait, the tip and the fold) and its 2 s
+# to settle, as in push_during_kneel.yaml.
 description: "Experiment 5.3: balanced standing to kneeling on wheels and knee pads, CoM in the stable region"
-duration_s: 10.0
+duration_s: 12.0
 robot:
   initial: {mode: balance, pose: stand}
 operator:
